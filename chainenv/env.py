@@ -1,0 +1,217 @@
+"""The arena as a PettingZoo ParallelEnv: N s-bots, one shared team reward, success after a path held for 100 s.
+
+The env only glues the parts together: `World` (physics), `sensors.observe` (observations), `path.analyse_chains`
+(success), `TeamReward` and the renderer. All robots stay alive for the whole episode; they all terminate together
+on success and are all truncated at `max_cycles`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium.spaces import Box
+from gymnasium.utils import EzPickle
+from pettingzoo import ParallelEnv
+
+from chainenv.config import ChainEnvConfig, make_config
+from chainenv.layout import ACTION_LAYOUT, ObservationLayout
+from chainenv.path import ChainAnalysis, analyse_chains
+from chainenv.reward import TeamReward
+from chainenv.sensors import layout_for, observation_bounds, observe
+from chainenv.world import World, WorldState, draw_ranges
+
+RENDER_MODES = ("human", "rgb_array")
+SUCCESS_TOLERANCE = 1e-9  # seconds; absorbs float sums of control_dt
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A hand-placed start, passed as `reset(options={"scene": Scene(...)})`; ranges default to random draws."""
+
+    positions: np.ndarray  # (n, 2)
+    headings: np.ndarray  # (n,)
+    prey: np.ndarray | None = None  # (2,); None = no prey
+    ranges: np.ndarray | None = None  # (n, 4)
+
+
+class ChainEnv(ParallelEnv, EzPickle):
+    """Self-organised path formation by robot chains (Nouyan & Dorigo 2006) as a ParallelEnv."""
+
+    metadata = {"name": "chainenv_v0", "render_modes": list(RENDER_MODES), "render_fps": 25,
+                "is_parallelizable": True}
+
+    def __init__(self, config: ChainEnvConfig | None = None, render_mode: str | None = None,
+                 **fields: Any) -> None:
+        EzPickle.__init__(self, config=config, render_mode=render_mode, **fields)
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode {render_mode!r} is not one of {RENDER_MODES} or None")
+        self.config = make_config(config, **fields)
+        self.render_mode = render_mode
+        self.layout: ObservationLayout = layout_for(self.config)
+        self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
+        self.agents: list[str] = []
+        low, high = observation_bounds(self.config)
+        self._observation_spaces = {a: Box(low, high, dtype=np.float32) for a in self.possible_agents}
+        self._action_spaces = {a: Box(-1.0, 1.0, (ACTION_LAYOUT.size,), dtype=np.float32)
+                               for a in self.possible_agents}
+        self._rng: np.random.Generator | None = None
+        self._noise_rng: np.random.Generator | None = None
+        self._world: World | None = None
+        self._analysis: ChainAnalysis | None = None
+        self._reward = TeamReward(self.config)
+        self._window = None
+        self.max_cycles = self.config.max_cycles  # PettingZoo's test utilities read and set this
+
+    # --- spaces ---
+    def observation_space(self, agent: str) -> Box:
+        return self._observation_spaces[self._known(agent)]
+
+    def action_space(self, agent: str) -> Box:
+        return self._action_spaces[self._known(agent)]
+
+    def _known(self, agent: str) -> str:
+        if agent not in self._observation_spaces:
+            raise ValueError(f"unknown agent {agent!r}; agents are robot_0 ... robot_{self.config.n_robots - 1}")
+        return agent
+
+    # --- true state, for evaluation and rendering (controllers must not use it) ---
+    @property
+    def world_state(self) -> WorldState:
+        """Read-only snapshot of the true state: poses, LEDs, perception ranges, nest and prey."""
+        return self._require_reset().state()
+
+    @property
+    def chain_analysis(self) -> ChainAnalysis:
+        """The path test's result for the current state."""
+        self._require_reset()
+        return self._analysis
+
+    # --- episode ---
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        if seed is not None or self._rng is None:
+            self._rng = np.random.default_rng(seed)
+        layout_rng, self._noise_rng = self._rng.spawn(2)
+        scene = (options or {}).get("scene")
+        self._world = World.random(self.config, layout_rng) if scene is None else self._world_from(scene, layout_rng)
+        self.agents = list(self.possible_agents)
+        self._steps = 0
+        self._path_since: float | None = None
+        self._first_path_time: float | None = None
+        self._completion_time: float | None = None
+        state = self._world.state()
+        self._analysis = analyse_chains(state)
+        self._track_path(state)
+        self._reward.reset(state, self._analysis)
+        observations = self._observations(state)
+        return observations, self._infos(state)
+
+    def _world_from(self, scene: Scene, rng: np.random.Generator) -> World:
+        n = self.config.n_robots
+        positions = np.asarray(scene.positions, dtype=np.float64)
+        headings = np.asarray(scene.headings, dtype=np.float64)
+        ranges = draw_ranges(self.config, rng) if scene.ranges is None else np.asarray(scene.ranges, np.float64)
+        for name, value, shape in (("positions", positions, (n, 2)), ("headings", headings, (n,)),
+                                   ("ranges", ranges, (n, 4))):
+            if value.shape != shape or not np.all(np.isfinite(value)):
+                raise ValueError(f"scene {name}: expected a finite array of shape {shape}, got shape {value.shape}")
+        return World(self.config, positions, headings, ranges, scene.prey)
+
+    def step(self, actions: dict) -> tuple[dict, dict, dict, dict, dict]:
+        self._require_reset()
+        if not self.agents:
+            raise RuntimeError("the episode is over (all robots terminated or truncated); call reset()")
+        matrix = self._action_matrix(actions)  # (n, 6)
+        wheels = np.clip(matrix[:, ACTION_LAYOUT.wheels], -1.0, 1.0)
+        leds = np.argmax(matrix[:, ACTION_LAYOUT.led_scores], axis=1)
+        self._world.step(wheels, leds)
+        self._steps += 1
+        state = self._world.state()
+        self._analysis = analyse_chains(state)
+        succeeded = self._track_path(state)
+        reward = self._reward(state, self._analysis, succeeded)
+        truncated = self._steps >= self.config.max_cycles and not succeeded
+        observations = self._observations(state)
+        infos = self._infos(state)
+        agents = self.possible_agents
+        rewards = dict.fromkeys(agents, reward)
+        terminations = dict.fromkeys(agents, succeeded)
+        truncations = dict.fromkeys(agents, truncated)
+        if succeeded or truncated:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def _track_path(self, state: WorldState) -> bool:
+        """Update when the current path was first established; True once it has held for success_hold_time."""
+        if not self._analysis.has_path:
+            self._path_since = None
+            return False
+        if self._path_since is None:
+            self._path_since = state.time
+        if self._first_path_time is None:
+            self._first_path_time = state.time
+        held = state.time - self._path_since >= self.config.success_hold_time - SUCCESS_TOLERANCE
+        if held and self._completion_time is None:
+            self._completion_time = self._path_since
+        return held
+
+    def _action_matrix(self, actions: dict) -> np.ndarray:
+        """Stack the agents' actions in agent order, refusing missing, unknown, non-numeric or non-finite ones."""
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        unknown = sorted(set(actions) - set(self.possible_agents), key=str)
+        if unknown:
+            raise ValueError(f"actions for unknown agent(s) {unknown}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for agent(s) {missing}; every robot acts every step")
+        matrix = np.empty((len(self.agents), ACTION_LAYOUT.size))
+        for i, agent in enumerate(self.agents):
+            action = actions[agent]
+            try:
+                row = np.asarray(action, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"action of {agent} is not numeric: {action!r}") from None
+            if row.shape != (ACTION_LAYOUT.size,):
+                raise ValueError(f"action of {agent} has shape {row.shape}, expected ({ACTION_LAYOUT.size},)")
+            if not np.all(np.isfinite(row)):
+                raise ValueError(f"action of {agent} is not finite: {row.tolist()}")
+            matrix[i] = row
+        return matrix
+
+    def _observations(self, state: WorldState) -> dict[str, np.ndarray]:
+        obs = observe(state, self._noise_rng)  # (n, size)
+        return {agent: obs[i] for i, agent in enumerate(self.possible_agents)}
+
+    def _infos(self, state: WorldState) -> dict[str, dict]:
+        info = {"time": state.time, "path": self._analysis.has_path, "path_robots": self._analysis.path,
+                "path_since": self._path_since, "first_path_time": self._first_path_time,
+                "completion_time": self._completion_time}
+        return {agent: dict(info) for agent in self.possible_agents}
+
+    def _require_reset(self) -> World:
+        if self._world is None:
+            raise RuntimeError("call reset() before step(), render() or reading the world state")
+        return self._world
+
+    # --- rendering ---
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        from chainenv.render import HumanWindow, render_frame
+
+        frame = render_frame(self.world_state, self._analysis)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = HumanWindow(fps=self.metadata["render_fps"])
+        self._window.show(frame)
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None

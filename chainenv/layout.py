@@ -1,0 +1,126 @@
+"""Named layouts of the observation and action vectors, and the colour vocabulary (SPEC 2-3).
+
+Code reads `obs[layout.ir]` or `layout.blob_view(obs, "red")` instead of magic indices. Both layouts work on one
+robot's vector (shape (size,)) and on a stack of them (shape (n, size)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+
+class Led(IntEnum):
+    """What an s-bot's LED ring shows. The chain colours blue, green, yellow are chain positions 0, 1, 2."""
+
+    OFF = 0
+    BLUE = 1
+    GREEN = 2
+    YELLOW = 3
+
+
+CAMERA_COLOURS = ("red", "blue", "green", "yellow")
+"""Colours the camera tells apart: red is the prey, the others are LED colours (the nest shows blue)."""
+
+LED_NAMES = tuple(led.name.lower() for led in Led)
+N_CHAIN_COLOURS = 3
+
+
+def chain_led(position: np.ndarray | int) -> np.ndarray | int:
+    """LED that a robot at chain position `position` shows: blue, green, yellow, repeating (nest = position 0)."""
+    return position % N_CHAIN_COLOURS + 1
+
+
+# Offsets inside one blob record.
+BLOB_COS, BLOB_SIN, BLOB_DISTANCE, BLOB_VALID = range(4)
+BLOB_FIELDS = 4
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Where each part of a robot's flat observation lies.
+
+    [IR (ir_count)] [red blobs] [blue blobs] [green blobs] [yellow blobs] [own LED one-hot (4)]
+    Each colour holds K blob records (cos bearing, sin bearing, distance, valid), nearest first; invalid records are
+    all zero. The bearing is relative to the robot's heading, counter-clockwise positive.
+    """
+
+    ir_count: int
+    blobs_per_colour: int
+
+    @property
+    def ir(self) -> slice:
+        return slice(0, self.ir_count)
+
+    def blobs(self, colour: str) -> slice:
+        """Slice of the K flat blob records of `colour` ('red', 'blue', 'green' or 'yellow')."""
+        if colour not in CAMERA_COLOURS:
+            raise ValueError(f"unknown camera colour {colour!r}; expected one of {CAMERA_COLOURS}")
+        width = self.blobs_per_colour * BLOB_FIELDS
+        start = self.ir_count + CAMERA_COLOURS.index(colour) * width
+        return slice(start, start + width)
+
+    def blob_view(self, obs: np.ndarray, colour: str) -> np.ndarray:
+        """Blob records of `colour` as an array of shape (..., K, 4)."""
+        return obs[..., self.blobs(colour)].reshape(*obs.shape[:-1], self.blobs_per_colour, BLOB_FIELDS)
+
+    @property
+    def own_led(self) -> slice:
+        start = self.ir_count + len(CAMERA_COLOURS) * self.blobs_per_colour * BLOB_FIELDS
+        return slice(start, start + len(Led))
+
+    @property
+    def size(self) -> int:
+        return self.own_led.stop
+
+    def led_of(self, obs: np.ndarray) -> np.ndarray:
+        """The LED (as `Led` values) each observation says its robot shows."""
+        return np.argmax(obs[..., self.own_led], axis=-1)
+
+
+class ActionLayout:
+    """A robot's action: Box(-1, 1, (6,)) = left and right wheel speed (fraction of max speed), then one score
+    per LED state (off, blue, green, yellow); the LED shows the argmax."""
+
+    left = 0
+    right = 1
+    wheels = slice(0, 2)
+    led_scores = slice(2, 2 + len(Led))
+    size = 2 + len(Led)
+
+
+ACTION_LAYOUT = ActionLayout()
+
+
+def make_action(left: float, right: float, led: int | str | Led) -> np.ndarray:
+    """Build one robot's action vector from wheel speeds in [-1, 1] and an LED (a `Led`, its value or its name)."""
+    led_index = _led_index(led)
+    action = np.zeros(ACTION_LAYOUT.size, dtype=np.float32)
+    action[ACTION_LAYOUT.left] = left
+    action[ACTION_LAYOUT.right] = right
+    action[ACTION_LAYOUT.led_scores] = -1.0
+    action[ACTION_LAYOUT.led_scores.start + led_index] = 1.0
+    return action
+
+
+def make_actions(wheels: np.ndarray, leds: np.ndarray) -> np.ndarray:
+    """Vectorised `make_action`: wheels (n, 2) and LED values (n,) -> actions (n, 6)."""
+    wheels = np.asarray(wheels, dtype=np.float32)
+    leds = np.asarray(leds, dtype=np.int64)
+    actions = np.full((len(leds), ACTION_LAYOUT.size), -1.0, dtype=np.float32)
+    actions[:, ACTION_LAYOUT.wheels] = wheels
+    actions[np.arange(len(leds)), ACTION_LAYOUT.led_scores.start + leds] = 1.0
+    return actions
+
+
+def _led_index(led: int | str | Led) -> int:
+    if isinstance(led, str):
+        if led.lower() not in LED_NAMES:
+            raise ValueError(f"unknown LED {led!r}; expected one of {LED_NAMES}")
+        return LED_NAMES.index(led.lower())
+    value = int(led)
+    if value not in range(len(Led)):
+        raise ValueError(f"unknown LED {led!r}; expected 0..{len(Led) - 1} or one of {LED_NAMES}")
+    return value
