@@ -170,10 +170,10 @@ class ChainEnv(ParallelEnv, EzPickle):
         matrix = np.empty((len(self.agents), ACTION_LAYOUT.size))
         for i, agent in enumerate(self.agents):
             action = actions[agent]
-            try:
-                row = np.asarray(action, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(f"action of {agent} is not numeric: {action!r}") from None
+            raw = np.asarray(action)
+            if raw.dtype.kind not in "biuf":
+                raise ValueError(f"action of {agent} is not numeric: {action!r}")
+            row = raw.astype(np.float64)
             if row.shape != (ACTION_LAYOUT.size,):
                 raise ValueError(f"action of {agent} has shape {row.shape}, expected ({ACTION_LAYOUT.size},)")
             if not np.all(np.isfinite(row)):

@@ -33,6 +33,11 @@ def chain_led(position: np.ndarray | int) -> np.ndarray | int:
     return position % N_CHAIN_COLOURS + 1
 
 
+def next_led(led: np.ndarray | int) -> np.ndarray | int:
+    """LED of the next chain position after a robot that shows chain LED `led` (blue -> green -> yellow -> blue)."""
+    return chain_led(led)  # LED value = position + 1, so position(led) + 1 = led
+
+
 # Offsets inside one blob record.
 BLOB_COS, BLOB_SIN, BLOB_DISTANCE, BLOB_VALID = range(4)
 BLOB_FIELDS = 4

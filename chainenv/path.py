@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chainenv.layout import Led, chain_led
+from chainenv.layout import Led, next_led
 from chainenv.world import WorldState
 
 
@@ -47,7 +47,7 @@ def chain_links(state: WorldState) -> np.ndarray:
     # LED values BLUE, GREEN, YELLOW are also the camera-colour indices 1, 2, 3 of `ranges`.
     i_sees_j = distance <= state.ranges[:, leds]  # [i, j]: i's range for j's colour covers j
     j_sees_i = i_sees_j.T
-    next_colour = leds[None, :] == chain_led(leds[:, None])  # led index (c+1) -> chain position c -> next
+    next_colour = leds[None, :] == next_led(leds[:, None])
     return lit[:, None] & lit[None, :] & next_colour & i_sees_j & j_sees_i
 
 

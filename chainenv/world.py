@@ -15,7 +15,7 @@ import pymunk
 import pymunk.batch
 
 from chainenv.config import ChainEnvConfig
-from chainenv.layout import CAMERA_COLOURS
+from chainenv.layout import CAMERA_COLOURS, Led
 
 COLLISION_SLOP = 0.0005  # metres; pymunk's default 0.1 assumes pixel units (SPEC 1)
 PLACEMENT_MARGIN = 0.01  # clearance between bodies at the start, metres
@@ -51,17 +51,24 @@ class WorldState:
 def make_state(config: ChainEnvConfig, positions: np.ndarray, headings: np.ndarray, leds: np.ndarray,
                ranges: np.ndarray, prey: np.ndarray | None, time: float = 0.0) -> WorldState:
     """A `WorldState` from arrays (copied and frozen); used by `World` and for hand-placed scenes."""
-    def frozen(a: np.ndarray | None, dtype: type) -> np.ndarray | None:
+    n = config.n_robots
+
+    def frozen(name: str, a: np.ndarray | None, dtype: type, shape: tuple[int, ...]) -> np.ndarray | None:
         if a is None:
             return None
         a = np.array(a, dtype=dtype)
+        if a.shape != shape or not np.all(np.isfinite(a)):
+            raise ValueError(f"world state {name}: expected a finite array of shape {shape}, got shape {a.shape}")
         a.flags.writeable = False
         return a
 
-    return WorldState(config=config, time=float(time), positions=frozen(positions, np.float64),
-                      headings=frozen(headings, np.float64), leds=frozen(leds, np.int64),
-                      ranges=frozen(ranges, np.float64), nest=frozen(np.zeros(2), np.float64),
-                      prey=frozen(prey, np.float64))
+    leds = frozen("leds", leds, np.int64, (n,))
+    if np.any((leds < 0) | (leds >= len(Led))):
+        raise ValueError(f"world state leds: values must be Led values 0..{len(Led) - 1}, got {leds.tolist()}")
+    return WorldState(config=config, time=float(time), positions=frozen("positions", positions, np.float64, (n, 2)),
+                      headings=frozen("headings", headings, np.float64, (n,)), leds=leds,
+                      ranges=frozen("ranges", ranges, np.float64, (n, 4)),
+                      nest=frozen("nest", np.zeros(2), np.float64, (2,)), prey=frozen("prey", prey, np.float64, (2,)))
 
 
 def draw_prey_position(config: ChainEnvConfig, rng: np.random.Generator) -> np.ndarray | None:

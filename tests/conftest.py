@@ -1,0 +1,32 @@
+"""Shared helpers for hand-placed scenes."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+from chainenv import Led, make_config, make_state  # noqa: E402
+
+FIXED_RANGES = (0.8, 0.5, 0.5, 0.5)  # red, blue, green, yellow
+
+
+def placed_state(positions, leds=None, headings=None, prey=None, ranges=FIXED_RANGES, **config_fields):
+    """A WorldState with robots at `positions` (metres), LEDs and headings, and the same ranges for every robot."""
+    positions = np.asarray(positions, dtype=float).reshape(-1, 2)
+    n = len(positions)
+    config = make_config(n_robots=n, prey_distance=None if prey is None else float(np.hypot(*prey)),
+                         **config_fields)
+    leds = np.full(n, Led.OFF) if leds is None else np.asarray(leds)
+    headings = np.zeros(n) if headings is None else np.asarray(headings, dtype=float)
+    ranges = np.tile(np.asarray(ranges, dtype=float), (n, 1))
+    return make_state(config, positions, headings, leds, ranges, None if prey is None else np.asarray(prey, float))
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(0)
