@@ -16,6 +16,7 @@ from gymnasium.spaces import Box
 from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
+from chainenv import kernels
 from chainenv.config import ChainEnvConfig, make_config
 from chainenv.layout import ACTION_LAYOUT, ObservationLayout
 from chainenv.path import ChainAnalysis, analyse_chains
@@ -124,8 +125,9 @@ class ChainEnv(ParallelEnv, EzPickle):
         if not self.agents:
             raise RuntimeError("the episode is over (all robots terminated or truncated); call reset()")
         matrix = self._action_matrix(actions)  # (n, 6)
-        wheels = np.clip(matrix[:, ACTION_LAYOUT.wheels], -1.0, 1.0)
-        leds = np.argmax(matrix[:, ACTION_LAYOUT.led_scores], axis=1)
+        wheels = np.empty((len(matrix), 2))  # clip(matrix[:, wheels], -1, 1)
+        leds = np.empty(len(matrix), dtype=np.int64)  # argmax(matrix[:, led_scores], axis=1)
+        kernels.split_actions(matrix, wheels, leds)
         self._world.step(wheels, leds)
         self._steps += 1
         state = self._world.state()
@@ -158,7 +160,29 @@ class ChainEnv(ParallelEnv, EzPickle):
         return held
 
     def _action_matrix(self, actions: dict) -> np.ndarray:
-        """Stack the agents' actions in agent order, refusing missing, unknown, non-numeric or non-finite ones."""
+        """Stack the agents' actions in agent order, refusing missing, unknown, non-numeric or non-finite ones.
+
+        Fast path: when the dict holds exactly the agents, one `np.array` over its values in agent order; numeric
+        arrays of shape (6,) then give the same float64 matrix as the per-agent checks. Anything else (a ragged,
+        non-numeric or non-finite entry) goes to `_checked_action_matrix`, which accepts or names the culprit.
+        """
+        agents = self.agents
+        if (type(actions) is dict and len(actions) == len(agents) == len(self.possible_agents)
+                and actions.keys() == self._action_spaces.keys()):
+            values = list(actions.values()) if list(actions) == agents else [actions[a] for a in agents]
+            try:
+                stacked = np.array(values)
+            except (ValueError, TypeError):
+                stacked = None
+            if (stacked is not None and stacked.shape == (len(agents), ACTION_LAYOUT.size)
+                    and stacked.dtype.kind in "biuf"):
+                matrix = stacked.astype(np.float64)
+                if np.isfinite(matrix).all():
+                    return matrix
+        return self._checked_action_matrix(actions)
+
+    def _checked_action_matrix(self, actions: dict) -> np.ndarray:
+        """The per-agent checks behind `_action_matrix`: raise naming the agent, or return the stacked matrix."""
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
         unknown = sorted(set(actions) - set(self.possible_agents), key=str)
@@ -183,7 +207,7 @@ class ChainEnv(ParallelEnv, EzPickle):
 
     def _observations(self, state: WorldState) -> dict[str, np.ndarray]:
         obs = observe(state, self._noise_rng)  # (n, size)
-        return {agent: obs[i] for i, agent in enumerate(self.possible_agents)}
+        return dict(zip(self.possible_agents, obs))  # row views of one array, as before
 
     def _infos(self, state: WorldState) -> dict[str, dict]:
         info = {"time": state.time, "path": self._analysis.has_path, "path_robots": self._analysis.path,

@@ -15,8 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chainenv import kernels
 from chainenv.layout import Led, next_led
 from chainenv.world import WorldState
+
+_NO_PREY = np.zeros(2)
+_NO_PREY.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -52,7 +56,31 @@ def chain_links(state: WorldState) -> np.ndarray:
 
 
 def analyse_chains(state: WorldState) -> ChainAnalysis:
-    """Breadth-first chain search from the nest; returns the path (if any), depths and the longest chain."""
+    """Breadth-first chain search from the nest; returns the path (if any), depths and the longest chain.
+
+    The search runs in a numba kernel (`kernels.chain_search`); `analyse_chains_reference` is the same search in
+    numpy, and the two give identical results (tests/test_kernels.py).
+    """
+    n = state.n_robots
+    c = state.config
+    depths = np.empty(n, dtype=np.int64)
+    parents = np.empty(n, dtype=np.int64)
+    nest_distance = np.empty(n)
+    has_prey = state.prey is not None
+    path_end, longest_end = kernels.chain_search(state.positions, state.leds, state.ranges,
+                                                 state.prey if has_prey else _NO_PREY, has_prey, c.robot_radius,
+                                                 c.prey_radius, c.path_prey_gap, depths, parents, nest_distance)
+    path = None if path_end < 0 else _trace(parents, path_end)
+    longest: tuple[int, ...] = ()
+    reach = 0.0
+    if longest_end >= 0:
+        longest = _trace(parents, longest_end)
+        reach = float(nest_distance[list(longest)].max())
+    return ChainAnalysis(path=path, depths=depths, longest_chain=longest, longest_chain_reach=reach)
+
+
+def analyse_chains_reference(state: WorldState) -> ChainAnalysis:
+    """`analyse_chains` in plain numpy: the definition the kernel is tested against."""
     n = state.n_robots
     nest_distance = np.hypot(*(state.positions - state.nest).T) if n else np.zeros(0)
     depths = np.zeros(n, dtype=np.int64)
@@ -92,6 +120,7 @@ def find_path(state: WorldState) -> tuple[int, ...] | None:
 
 def _trace(parents: np.ndarray, end: int) -> tuple[int, ...]:
     chain = [int(end)]
-    while parents[chain[-1]] >= 0:
-        chain.append(int(parents[chain[-1]]))
+    links = parents.tolist()
+    while links[chain[-1]] >= 0:
+        chain.append(links[chain[-1]])
     return tuple(reversed(chain))

@@ -173,6 +173,7 @@ def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 25) -
         raise ValueError(f"cannot write video {str(path)!r}: suffix must be .gif or .mp4")
     if not frames:
         raise ValueError(f"cannot write video {str(path)!r}: no frames")
+    path.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".gif":
         Image = _pillow()
         images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
@@ -191,6 +192,7 @@ def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 25) -
 def write_png(frame: np.ndarray, path: str | Path) -> Path:
     """Write one (H, W, 3) uint8 frame as a PNG (Pillow); returns the path."""
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     _pillow().fromarray(np.asarray(frame, dtype=np.uint8)).save(path, format="PNG")
     return path
 

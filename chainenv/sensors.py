@@ -1,13 +1,21 @@
 """What each robot perceives: IR proximity, camera blobs and its own LED (SPEC 2), vectorised over all robots.
 
 Every function here is pure: it reads a `WorldState` (and a noise generator) and returns arrays. IR rays are only
-intersected with bodies close enough to be hit (culled by one distance matrix), never with every body.
+intersected with bodies close enough to be hit (culled by centre distance), never with every body.
+
+`observe` is what the env calls: numba kernels (`chainenv.kernels`) doing IR, camera and assembly in two passes.
+`observe_reference` and the functions it is built from (`ir_readings`, `camera_blobs`, ...) are the plain numpy
+definition of the same thing; the two agree bit for bit and draw the same noise in the same order
+(tests/test_kernels.py, tests/test_speed_equivalence.py).
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
+from chainenv import kernels
 from chainenv.config import ChainEnvConfig
 from chainenv.layout import (BLOB_COS, BLOB_DISTANCE, BLOB_FIELDS, BLOB_SIN, BLOB_VALID, CAMERA_COLOURS, Led,
                              ObservationLayout)
@@ -136,8 +144,49 @@ def camera_blobs(state: WorldState, colour: str, rng: np.random.Generator) -> np
     return out
 
 
+@lru_cache(maxsize=None)
+def _ir_offsets(ir_count: int) -> np.ndarray:
+    """Sensor angles relative to the heading, as `ir_directions` computes them (read-only, shared)."""
+    offsets = 2 * np.pi * np.arange(ir_count) / ir_count
+    offsets.flags.writeable = False
+    return offsets
+
+
+_NO_PREY = np.zeros(2)
+_NO_PREY.flags.writeable = False
+
+
 def observe(state: WorldState, rng: np.random.Generator) -> np.ndarray:
-    """Every robot's flat observation, shape (n, layout.size), float32 (see `ObservationLayout`)."""
+    """Every robot's flat observation, shape (n, layout.size), float32 (see `ObservationLayout`).
+
+    The numba path, three kernels: IR, blob selection, assembly; the same values and noise draws as
+    `observe_reference`. The noise is drawn as one flat standard-normal array (IR, then bearing and distance per
+    colour with emitters): exactly the stream of the reference's separate `rng.normal(0.0, scale, shape)` calls,
+    scaled as numpy scales them (0.0 + scale * z).
+    """
+    c = state.config
+    n, k, n_ir = state.n_robots, c.blobs_per_colour, c.ir_count
+    has_prey = state.prey is not None
+    prey = state.prey if has_prey else _NO_PREY
+    ir_clean = np.empty((n, n_ir))
+    kernels.ir_activations(state.positions, state.headings, prey, has_prey, _ir_offsets(n_ir), c.robot_radius,
+                           c.ir_range, c.half_size, c.nest_radius, c.prey_radius, ir_clean)
+    counts = np.empty(len(CAMERA_COLOURS), dtype=np.int64)
+    selected = np.empty((3, n, len(CAMERA_COLOURS), k))  # dx, dy, distance of the K nearest blobs
+    emitter = np.empty((n, len(CAMERA_COLOURS), k), dtype=np.int64)
+    kernels.select_blobs(state.positions, state.leds, state.ranges, prey, has_prey, counts, selected[0],
+                         selected[1], emitter, selected[2])
+    normals = rng.standard_normal(n * (n_ir + 2 * int(counts.sum())))
+    atan = np.arctan2(selected[1], selected[0])  # numpy's, as the reference: it differs from libm's (SVML)
+    obs = np.empty((n, layout_for(c).size), dtype=np.float32)
+    kernels.assemble_observation(ir_clean, state.headings, state.leds, counts, atan, emitter, selected[2], normals,
+                                 c.ir_noise, c.camera_bearing_noise, c.camera_distance_noise,
+                                 c.camera_precise_distance, c.camera_coarse_bin, obs)
+    return obs
+
+
+def observe_reference(state: WorldState, rng: np.random.Generator) -> np.ndarray:
+    """`observe` in plain numpy: the definition the kernels are tested against."""
     layout = layout_for(state.config)
     obs = np.zeros((state.n_robots, layout.size), dtype=np.float32)
     obs[:, layout.ir] = ir_readings(state, rng)

@@ -1,0 +1,92 @@
+"""Memory: peak RSS of one env at N = 20, and RSS growth over 1,000 resets and over one 10,000 s trial.
+
+Each measurement runs in a fresh interpreter (`python -m benchmarks.memory --child WHAT`), reading VmRSS from
+/proc/self/status and the peak from getrusage (Linux). The long run is one full trial length, 83,334 control
+steps, at N = 10 with random actions (the controller would take minutes; the env's allocations are the same).
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+
+from benchmarks.common import table
+
+TRIAL_STEPS = 83_334
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _child(what: str) -> dict:
+    import numpy as np
+
+    from benchmarks.common import ControllerDriver, RandomDriver, make_env
+
+    before = _rss_mb()
+    if what == "peak":
+        env = make_env(20)
+        driver = ControllerDriver(env)
+        obs, _ = env.reset(seed=0)
+        driver.reset(env, 0)
+        for _ in range(2000):
+            obs, *_ = env.step(driver.act(obs))
+        return {"after imports MB": before, "peak MB": _peak_mb(), "now MB": _rss_mb()}
+    if what == "resets":
+        env = make_env(20)
+        for seed in range(50):
+            env.reset(seed=seed)
+        start = _rss_mb()
+        for seed in range(1000):
+            env.reset(seed=seed)
+            env.step({a: np.zeros(6, dtype=np.float32) for a in env.agents})
+        return {"start MB": start, "end MB": _rss_mb()}
+    if what == "trial":
+        env = make_env(10)
+        driver = RandomDriver(env)
+        obs, _ = env.reset(seed=0)
+        samples = []
+        for k in range(TRIAL_STEPS):
+            obs, *_ = env.step(driver.act(obs))
+            if k == 1000 or k == TRIAL_STEPS - 1 or k % 20_000 == 0:
+                samples.append(_rss_mb())
+        return {"start MB": samples[0], "end MB": samples[-1], "max MB": max(samples)}
+    raise ValueError(what)
+
+
+def _run_child(what: str) -> dict:
+    out = subprocess.run([sys.executable, "-m", "benchmarks.memory", "--child", what], capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def run() -> str:
+    peak = _run_child("peak")
+    resets = _run_child("resets")
+    trial = _run_child("trial")
+    rows = [["one env, N = 20, 2,000 controller steps: peak RSS", f"{peak['peak MB']:.1f} MB",
+             f"{peak['after imports MB']:.1f} MB after imports"],
+            ["1,000 resets (N = 20, after 50 warm-up resets)", f"{resets['end MB'] - resets['start MB']:+.2f} MB",
+             f"{resets['start MB']:.1f} -> {resets['end MB']:.1f} MB"],
+            [f"one 10,000 s trial ({TRIAL_STEPS:,} steps, N = 10, random actions, from step 1,000)",
+             f"{trial['end MB'] - trial['start MB']:+.2f} MB",
+             f"{trial['start MB']:.1f} -> {trial['end MB']:.1f} MB (max {trial['max MB']:.1f})"]]
+    return table("Memory (RSS)", ["measure", "value", "detail"], rows)
+
+
+if __name__ == "__main__":
+    if "--child" in sys.argv:
+        print(json.dumps(_child(sys.argv[sys.argv.index("--child") + 1])))
+    else:
+        print(run())

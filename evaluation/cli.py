@@ -1,0 +1,178 @@
+"""The command line: `python -m evaluation {sweep, report, compare, export}`; bad arguments name the argument."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from evaluation.policies import PolicySpec, PolicyUnavailable
+from evaluation.presets import PRESETS
+from evaluation.setups import Setup, parse_setup
+from evaluation.store import Store, StoreError
+from evaluation.sweep import Backend, SweepError, make_cells, run_sweep
+
+
+def policy_arg(text: str) -> PolicySpec:
+    """'reference' or 'reference:p_explore_to_chain=0.5,p_chain_to_explore=0.0625' or 'pkg.mod.Factory:k=v'."""
+    name, _, rest = text.partition(":")
+    if not name:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME or NAME:key=value,...")
+    params: dict[str, Any] = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise argparse.ArgumentTypeError(f"{text!r}: parameter {item!r} is not key=value")
+        params[key] = _number(value)
+    return PolicySpec(name, params)
+
+
+def _number(text: str) -> Any:
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def setup_arg(text: str) -> Setup:
+    try:
+        return parse_setup(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from error
+
+
+def seeds_arg(text: str) -> list[int]:
+    """'0-19', '3', or '0-9,20-29' -> seeds."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            first, _, last = part.partition("-")
+            lo, hi = int(first), int(last or first)
+            if hi < lo or lo < 0:
+                raise ValueError
+            seeds.extend(range(lo, hi + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected seeds like 0-19 or 0,5,7 or 0-9,20-29") from None
+    return seeds
+
+
+def positive(kind: type) -> Any:
+    def parse(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or value <= 0:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected a positive {kind.__name__}")
+        return value
+    return parse
+
+
+def _runner_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=positive(int), help="worker processes (default: one per core; 1 = in-process)")
+    p.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
+                   help="run cells as Ray tasks: a local Ray, or the cluster at ADDRESS (e.g. auto, ray://host:10001)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m evaluation", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sweep = sub.add_parser("sweep", help="run a preset or a grid of cells into a results DB (resumes)")
+    sweep.add_argument("--preset", choices=sorted(PRESETS), help="; ".join(f"{k}: {v.description}"
+                                                                          for k, v in PRESETS.items()))
+    sweep.add_argument("--policies", nargs="+", type=policy_arg, metavar="SPEC", help="instead of a preset")
+    sweep.add_argument("--setups", nargs="+", type=setup_arg, metavar="NxD", help="e.g. 10x1.8 10xnone")
+    sweep.add_argument("--seeds", type=seeds_arg, help="e.g. 0-19 (with --policies)")
+    sweep.add_argument("--trials", type=positive(int), help="seeds 0..trials-1 (overrides the preset's)")
+    sweep.add_argument("--time-limit", type=positive(float), help="simulated seconds (default: preset's, or 10000)")
+    sweep.add_argument("--db", required=True, type=Path, help="SQLite results file (created if missing)")
+    _runner_args(sweep)
+    report = sub.add_parser("report", help="figures (PNG, SVG) and summary.md from a results DB")
+    report.add_argument("db", type=Path)
+    report.add_argument("--out", required=True, type=Path)
+    report.add_argument("--policy", help="the policy to report (default: reference, else the most common)")
+    compare = sub.add_parser("compare", help="two or more policies on the same setups and seeds")
+    compare.add_argument("--policies", nargs="+", type=policy_arg, required=True, metavar="SPEC")
+    compare.add_argument("--setups", nargs="+", type=setup_arg, required=True, metavar="NxD")
+    compare.add_argument("--seeds", type=seeds_arg, required=True)
+    compare.add_argument("--time-limit", type=positive(float), default=10_000.0)
+    compare.add_argument("--out", required=True, type=Path)
+    compare.add_argument("--db", type=Path, help="results DB (default: OUT/compare.db)")
+    _runner_args(compare)
+    export = sub.add_parser("export", help="trials and samples to CSV or Parquet")
+    export.add_argument("db", type=Path)
+    export.add_argument("--csv", type=Path, metavar="PATH")
+    export.add_argument("--parquet", type=Path, metavar="PATH")
+    return parser
+
+
+def _backend(args: argparse.Namespace) -> Backend | None:
+    if args.ray is None:
+        return None
+    from evaluation.ray_runner import RayBackend
+
+    return RayBackend(None if args.ray == "local" else args.ray, args.workers)
+
+
+def _sweep(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    if args.preset and (args.policies or args.setups or args.seeds):
+        parser.error("argument --preset: not allowed with --policies/--setups/--seeds")
+    if args.preset:
+        cells = PRESETS[args.preset].cells(args.trials, args.time_limit)
+    else:
+        missing = [name for name in ("policies", "setups") if not getattr(args, name)]
+        if missing or not (args.seeds or args.trials):
+            parser.error("argument --preset: give a preset, or --policies, --setups and --seeds (or --trials)")
+        seeds = args.seeds or range(args.trials)
+        cells = make_cells(args.policies, args.setups, seeds, args.time_limit or 10_000.0)
+    with Store(args.db) as store:
+        counts = run_sweep(cells, store, args.workers, _backend(args), progress=not args.no_progress)
+    print(f"{len(cells)} cells: {counts['skipped']} already stored, {counts['ok']} run "
+          f"({counts['successes']} successes), {counts['failed']} failed -> {args.db}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "sweep":
+            _sweep(parser, args)
+        elif args.command == "report":
+            from evaluation.report import write_report
+
+            if not args.db.exists():
+                parser.error(f"argument db: {args.db} does not exist")
+            for path in write_report(args.db, args.out, args.policy):
+                print(path)
+        elif args.command == "compare":
+            from evaluation.compare import run_compare
+
+            for path in run_compare(args.policies, args.setups, args.seeds, args.out, args.time_limit, args.db,
+                                    args.workers, _backend(args), progress=not args.no_progress):
+                print(path)
+        else:
+            _export(parser, args)
+    except (StoreError, PolicyUnavailable, SweepError, RuntimeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: every finished trial is stored; rerun the same command to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    from evaluation.export import export_csv, export_parquet
+
+    if not (args.csv or args.parquet):
+        parser.error("argument --csv/--parquet: give at least one")
+    if not args.db.exists():
+        parser.error(f"argument db: {args.db} does not exist")
+    for path, export in ((args.csv, export_csv), (args.parquet, export_parquet)):
+        if path:
+            for written in export(args.db, path):
+                print(written)

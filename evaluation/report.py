@@ -1,0 +1,87 @@
+"""`evaluation report DB`: the paper's figures and a Markdown summary from whatever part of a sweep a DB holds."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter, defaultdict
+from pathlib import Path
+
+from evaluation import figures
+from evaluation.paper import fig6_rows, fig7_rows, format_rate, format_seconds, setup_rows
+from evaluation.presets import FIG6_SETUP
+from evaluation.setups import FIG6_SETS, PAPER_SETUPS, prob_label
+from evaluation.stats import PAIR_KEYS, Group, best_groups, group_trials
+from evaluation.store import Store
+
+Series = dict[tuple[float, float], dict[float, dict[str, list[float]]]]
+
+
+def pick_policy(rows: list[dict]) -> str | None:
+    """The policy a report is about when none is named: 'reference' if present, else the most common one."""
+    names = Counter(r["policy"] for r in rows if r["status"] == "ok")
+    if not names:
+        return None
+    return "reference" if "reference" in names else names.most_common(1)[0][0]
+
+
+def fig6_series(store: Store, rows: list[dict]) -> Series:
+    """pair -> instant -> {'exploration': [...], 'chain_reach': [...]} over the no-prey N = 10 trials."""
+    trials = {r["key"]: r for r in rows if r["prey_distance"] is None and r["n_robots"] == FIG6_SETUP.n_robots}
+    series: Series = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
+    for sample in store.samples():
+        trial = trials.get(sample["key"])
+        params = json.loads(trial["params"]) if trial else {}
+        if trial is None or not all(k in params for k in PAIR_KEYS):
+            continue
+        by_measure = series[(float(params[PAIR_KEYS[0]]), float(params[PAIR_KEYS[1]]))][sample["time"]]
+        for measure in (figures.EXPLORATION, figures.REACH):
+            by_measure[measure].append(sample[measure])
+    return series
+
+
+def write_report(db: str | Path, out: str | Path, policy: str | None = None) -> list[Path]:
+    """Write the figures (PNG + SVG) and summary.md into `out`; returns the files written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with Store(db) as store:
+        all_rows = store.trials()
+        policy = policy or pick_policy(all_rows)
+        rows = [r for r in all_rows if r["policy"] == policy]
+        series = fig6_series(store, rows)
+    groups = group_trials(rows)
+    notes = {s.pair: s.note for s in FIG6_SETS}
+    made = {"Fig. 5 (best pairs)": figures.fig5_best_pairs(groups, out),
+            "Success heatmaps": figures.success_heatmaps(groups, out),
+            "Fig. 6 (exploration, longest chain)": figures.fig6_exploration(series, out, notes),
+            "Fig. 7 (completion time)": figures.fig7_completion(groups, out)}
+    summary = out / "summary.md"
+    summary.write_text(_markdown(db, policy, all_rows, rows, groups, series, made))
+    return [p for paths in made.values() for p in paths] + [summary]
+
+
+def _markdown(db: str | Path, policy: str | None, all_rows: list[dict], rows: list[dict], groups: list[Group],
+              series: Series, made: dict[str, list[Path]]) -> str:
+    failed = sum(r["status"] == "failed" for r in all_rows)
+    lines = [f"# Evaluation report: `{Path(db).name}`", "",
+             f"Policy: **{policy or 'none'}**. {len(rows)} of its trials stored ({len(all_rows)} in the DB, "
+             f"{failed} failed cells, left out of every number). Success rates with 95 % Wilson intervals; "
+             "completion times over successful trials, in simulated seconds.", "", "## Figures", ""]
+    for title, paths in made.items():
+        pngs = [p for p in paths if p.suffix == ".png"]
+        lines.append(f"- {title}: " + (f"![{title}]({pngs[0].name})" if pngs else "skipped: no data in this DB"))
+    lines += ["", "## Best pairs per setup (Fig. 5 order: success rate, then median completion time)", "",
+              "| setup (N x D) | rank | P(e→c) | P(c→e) | success | median completion (s) | trials |",
+              "|---|---|---|---|---|---|---|"]
+    for setup in figures.prey_setups(groups):
+        for rank, g in enumerate(best_groups(groups, setup), start=1):
+            lines.append(f"| {setup.label} | {rank} | {prob_label(g.pair[0])} | {prob_label(g.pair[1])} | "
+                         f"{format_rate(g)} | {format_seconds(g.median_completion)} | {g.n} |")
+    lines += ["", "## Paper (section 5.2) vs ours, setup by setup", "", "| setup | paper | ours | agreement |",
+              "|---|---|---|---|"]
+    lines += [f"| {' | '.join(row)} |" for row in setup_rows(groups)]
+    lines += ["", "## Paper vs ours, Fig. 6 and Fig. 7", "", "| paper | ours | agreement |", "|---|---|---|"]
+    lines += [f"| {' | '.join(row)} |" for row in fig6_rows(series) + fig7_rows(groups)]
+    missing = [s.label for s in PAPER_SETUPS if not any(g.setup == s for g in groups)]
+    if missing:
+        lines += ["", f"Setups with no data in this DB: {', '.join(missing)}."]
+    return "\n".join(lines) + "\n"

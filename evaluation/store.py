@@ -1,0 +1,173 @@
+"""The results database: SQLite (stdlib), one row per trial, time series in a child table, committed per trial.
+
+A trial's key is (policy, params JSON, N, D, seed, policy seed, time limit, config overrides, code version); a
+sweep skips the keys already stored as 'ok', so rerunning an interrupted sweep resumes it. Failed cells are stored
+with their error and tried again on the next run. WAL mode keeps the file consistent through `kill -9`.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+from evaluation.setups import Setup
+from evaluation.trial import BEHAVIOURS, Sample, TrialResult
+
+SCHEMA_VERSION = 1
+KEY_COLUMNS = ("policy", "params", "n_robots", "prey_distance", "seed", "policy_seed", "time_limit", "config",
+               "code_version")
+WALL_CLOCK_COLUMNS = ("id", "wall_time", "finished_at")
+"""Columns that differ between two runs of the same cells."""
+
+_SCHEMA = f"""
+CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS trials (
+    id INTEGER PRIMARY KEY,
+    key TEXT NOT NULL UNIQUE,
+    policy TEXT NOT NULL, params TEXT NOT NULL, n_robots INTEGER NOT NULL, prey_distance REAL,
+    seed INTEGER NOT NULL, policy_seed INTEGER, time_limit REAL NOT NULL, config TEXT NOT NULL,
+    code_version TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('ok', 'failed')), error TEXT,
+    success INTEGER, completion_time REAL, first_path_time REAL, path_robots TEXT, steps INTEGER, sim_time REAL,
+    behaviour_source TEXT, wall_time REAL, finished_at TEXT NOT NULL DEFAULT (datetime('now'))
+);
+CREATE TABLE IF NOT EXISTS samples (
+    trial_id INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+    time REAL NOT NULL, exploration REAL NOT NULL, chain_robots INTEGER NOT NULL, chain_reach REAL NOT NULL,
+    n_chains INTEGER NOT NULL, {", ".join(f"n_{b} INTEGER" for b in BEHAVIOURS)},
+    PRIMARY KEY (trial_id, time)
+);
+"""
+
+
+class StoreError(RuntimeError):
+    """The database cannot be used: another schema version, or not a results database."""
+
+
+@dataclass(frozen=True)
+class TrialKey:
+    """Everything that decides a trial's outcome; two equal keys give the same row."""
+
+    policy: str
+    params: str  # canonical JSON
+    setup: Setup
+    seed: int
+    policy_seed: int
+    time_limit: float
+    config: str  # canonical JSON of the config overrides
+    code_version: str
+
+    @property
+    def text(self) -> str:
+        return json.dumps([self.policy, self.params, self.setup.n_robots, self.setup.prey_distance, self.seed,
+                           self.policy_seed, self.time_limit, self.config, self.code_version])
+
+    def columns(self) -> dict[str, Any]:
+        return {"key": self.text, "policy": self.policy, "params": self.params, "n_robots": self.setup.n_robots,
+                "prey_distance": self.setup.prey_distance, "seed": self.seed, "policy_seed": self.policy_seed,
+                "time_limit": self.time_limit, "config": self.config, "code_version": self.code_version}
+
+
+class Store:
+    """A results database file; writes go through `add_result` and `add_failure`, one transaction each."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._db = sqlite3.connect(self.path, isolation_level=None)  # autocommit; transactions are explicit
+        self._db.row_factory = sqlite3.Row
+        try:
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA foreign_keys=ON")
+            self._check_or_create()
+        except sqlite3.DatabaseError as error:
+            self._db.close()
+            raise StoreError(f"{self.path} is not a usable SQLite results database: {error}") from error
+
+    def _check_or_create(self) -> None:
+        tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if tables and "meta" not in tables:
+            raise StoreError(f"{self.path} is an SQLite database but not an evaluation results database "
+                             f"(tables: {', '.join(sorted(tables))})")
+        if "meta" in tables:
+            row = self._db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone()
+            found = None if row is None else row[0]
+            if found != str(SCHEMA_VERSION):
+                raise StoreError(f"{self.path} has results schema version {found}, this code reads and writes "
+                                 f"version {SCHEMA_VERSION}; use a new --db file or the code that wrote it")
+            return
+        self._db.executescript(f"BEGIN; {_SCHEMA} INSERT INTO meta VALUES ('schema_version', '{SCHEMA_VERSION}'); "
+                               "COMMIT;")
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def done_keys(self) -> set[str]:
+        """Keys of the trials stored as finished ('ok'); failed ones are run again."""
+        return {r[0] for r in self._db.execute("SELECT key FROM trials WHERE status='ok'")}
+
+    def add_result(self, key: TrialKey, result: TrialResult) -> None:
+        """Store one finished trial and its samples, in one transaction."""
+        behaviour_source = "policy" if any(s.behaviours is not None for s in result.samples) else None
+        row = {**key.columns(), "status": "ok", "error": None, "success": int(result.success),
+               "completion_time": result.completion_time, "first_path_time": result.first_path_time,
+               "path_robots": None if result.path_robots is None else json.dumps(result.path_robots),
+               "steps": result.steps, "sim_time": result.sim_time, "behaviour_source": behaviour_source,
+               "wall_time": result.wall_time}
+        with self._transaction():
+            trial_id = self._replace(row)
+            self._db.executemany(
+                f"INSERT INTO samples VALUES (?, ?, ?, ?, ?, ?, {', '.join('?' * len(BEHAVIOURS))})",
+                [(trial_id, *_sample_values(s)) for s in result.samples])
+
+    def add_failure(self, key: TrialKey, error: str, wall_time: float = 0.0) -> None:
+        """Store a cell whose trial raised, with its error text."""
+        with self._transaction():
+            self._replace({**key.columns(), "status": "failed", "error": error, "wall_time": wall_time})
+
+    def _replace(self, row: dict[str, Any]) -> int:
+        self._db.execute("DELETE FROM trials WHERE key = ?", (row["key"],))
+        names = ", ".join(row)
+        cursor = self._db.execute(f"INSERT INTO trials ({names}) VALUES ({', '.join('?' * len(row))})",
+                                  tuple(row.values()))
+        return int(cursor.lastrowid)
+
+    def _transaction(self) -> sqlite3.Connection:
+        self._db.execute("BEGIN IMMEDIATE")
+        return _Commit(self._db)
+
+    def trials(self, where: str = "", params: Iterable[Any] = ()) -> list[dict[str, Any]]:
+        """Trial rows as dicts, in key order (stable across runs)."""
+        sql = f"SELECT * FROM trials {('WHERE ' + where) if where else ''} ORDER BY key"
+        return [dict(r) for r in self._db.execute(sql, tuple(params))]
+
+    def samples(self) -> list[dict[str, Any]]:
+        """Sample rows joined with their trial's key, in key and time order."""
+        sql = ("SELECT t.key, s.* FROM samples s JOIN trials t ON t.id = s.trial_id ORDER BY t.key, s.time")
+        return [dict(r) for r in self._db.execute(sql)]
+
+
+class _Commit:
+    """Commit on success, roll back on error, for a transaction already begun."""
+
+    def __init__(self, db: sqlite3.Connection) -> None:
+        self._db = db
+
+    def __enter__(self) -> sqlite3.Connection:
+        return self._db
+
+    def __exit__(self, exc_type: type | None, *exc: object) -> None:
+        self._db.execute("COMMIT" if exc_type is None else "ROLLBACK")
+
+
+def _sample_values(s: Sample) -> tuple[Any, ...]:
+    counts = s.behaviours if s.behaviours is not None else (None,) * len(BEHAVIOURS)
+    return (s.time, s.exploration, s.chain_robots, s.chain_reach, s.n_chains, *counts)

@@ -1,0 +1,216 @@
+"""Sweeps: the cells of a grid (policy spec x setup x seed), run in-process, on a process pool or as Ray tasks.
+
+Every runner stores each result as it arrives, so an interrupted sweep loses only the trials in flight, and a rerun
+skips what is stored. A trial that raises becomes a failed row and the sweep goes on. Workers are started with
+'spawn' (fresh interpreters, like Ray's), so a policy must come from the registry module or from an importable
+'package.module.attribute' factory.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import time
+import traceback
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Protocol
+
+from tqdm import tqdm
+
+from evaluation.policies import PolicySpec, make_policy, resolve_spec
+from evaluation.setups import Setup
+from evaluation.store import Store, TrialKey
+from evaluation.trial import TrialResult, code_version, default_policy_seed, run_trial
+
+MAX_ATTEMPTS = 2  # a cell whose worker process died is tried this often before it is stored as failed
+
+
+class SweepError(RuntimeError):
+    """The sweep cannot start (a policy that cannot be built, Ray missing)."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One trial to run: what `run_trial` takes, as a picklable value."""
+
+    policy: PolicySpec
+    setup: Setup
+    seed: int
+    time_limit: float
+    sample_times: tuple[float, ...] = ()
+    config_overrides: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def policy_seed(self) -> int:
+        return default_policy_seed(self.seed)
+
+    def key(self, version: str) -> TrialKey:
+        return TrialKey(policy=self.policy.name, params=self.policy.params_json, setup=self.setup, seed=self.seed,
+                        policy_seed=self.policy_seed, time_limit=float(self.time_limit),
+                        config=json.dumps(self.config_overrides, sort_keys=True), code_version=version)
+
+
+def make_cells(policies: Iterable[PolicySpec], setups: Iterable[Setup], seeds: Iterable[int], time_limit: float,
+               sample_times: Iterable[float] = (), config_overrides: dict[str, Any] | None = None) -> list[Cell]:
+    """Every (policy, setup, seed) combination, policies outermost, with registered defaults filled in."""
+    setups, seeds, times = list(setups), list(seeds), tuple(sample_times)
+    return [Cell(resolve_spec(p), s, seed, float(time_limit), times, dict(config_overrides or {}))
+            for p in policies for s in setups for seed in seeds]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a worker sends back: a result, or the error that stopped the trial."""
+
+    result: TrialResult | None
+    error: str | None
+    wall_time: float
+    code_version: str
+    lost: bool = False  # the worker process died; the cell may be tried again
+
+
+def execute_cell(cell: Cell) -> Outcome:
+    """Run one cell where the worker is; any exception becomes an error outcome instead of ending the sweep."""
+    start = time.perf_counter()
+    try:
+        result = run_trial(cell.policy, cell.setup, cell.seed, policy_seed=cell.policy_seed,
+                           time_limit=cell.time_limit, sample_times=cell.sample_times,
+                           config_overrides=cell.config_overrides)
+        return Outcome(result, None, result.wall_time, code_version())
+    except Exception as error:  # noqa: BLE001 - a failed cell is data, the sweep goes on
+        text = "".join(traceback.format_exception_only(error)).strip()
+        where = traceback.extract_tb(error.__traceback__)[-1]
+        return Outcome(None, f"{text} (at {where.filename}:{where.lineno})", time.perf_counter() - start,
+                       code_version())
+
+
+class Backend(Protocol):
+    capacity: int
+
+    def submit(self, cell: Cell) -> Any: ...
+
+    def wait(self, handles: list[Any]) -> list[tuple[Any, Outcome]]: ...
+
+    def close(self) -> None: ...
+
+
+class SerialBackend:
+    """Runs cells in this process, one at a time (workers = 1)."""
+
+    capacity = 1
+
+    def __init__(self) -> None:
+        self._cells: dict[int, Cell] = {}
+
+    def submit(self, cell: Cell) -> int:
+        handle = len(self._cells)
+        self._cells[handle] = cell
+        return handle
+
+    def wait(self, handles: list[int]) -> list[tuple[int, Outcome]]:
+        return [(handles[0], execute_cell(self._cells.pop(handles[0])))]
+
+    def close(self) -> None:
+        self._cells.clear()
+
+
+class PoolBackend:
+    """A spawn-started process pool; a pool broken by a dying worker is replaced and its cells reported lost."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.capacity = 2 * workers
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, cell: Cell) -> Future:
+        return self._pool.submit(execute_cell, cell)
+
+    def wait(self, handles: list[Future]) -> list[tuple[Future, Outcome]]:
+        done, _ = wait(handles, return_when=FIRST_COMPLETED)
+        outcomes = []
+        for future in done:
+            error = future.exception()
+            if isinstance(error, BrokenProcessPool):
+                outcomes.append((future, Outcome(None, f"worker process died: {error}", 0.0, code_version(),
+                                                 lost=True)))
+            else:
+                outcomes.append((future, future.result() if error is None else
+                                 Outcome(None, repr(error), 0.0, code_version())))
+        if any(o.lost for _, o in outcomes):
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool()
+        return outcomes
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+def run_sweep(cells: list[Cell], store: Store, workers: int | None = None, backend: Backend | None = None,
+              progress: bool = True, version: str | None = None) -> dict[str, int]:
+    """Run the cells not yet stored under `version` (default `code_version()`); returns counts of 'skipped',
+    'ok', 'failed' and 'successes' of this run. Default workers: one per core; 1 runs in this process."""
+    version = version or code_version()
+    check_policies(c.policy for c in cells)
+    done = store.done_keys()
+    pending: dict[str, Cell] = {}
+    for cell in cells:
+        key = cell.key(version).text
+        if key not in done:
+            pending.setdefault(key, cell)
+    counts = {"skipped": len({c.key(version).text for c in cells}) - len(pending), "ok": 0, "failed": 0,
+              "successes": 0}
+    if not pending:
+        return counts
+    workers = workers or os.cpu_count() or 1
+    backend = backend or (SerialBackend() if workers == 1 else PoolBackend(workers))
+    bar = tqdm(total=counts["skipped"] + len(pending), initial=counts["skipped"], unit="trial",
+               disable=not progress, dynamic_ncols=True)
+    try:
+        _drive(backend, deque((c, 1) for c in pending.values()), store, version, counts, bar)
+    finally:
+        backend.close()
+        bar.close()
+    return counts
+
+
+def _drive(backend: Backend, queue: deque, store: Store, version: str, counts: dict[str, int], bar: tqdm) -> None:
+    """Keep the backend busy, store each outcome as it arrives, retry cells whose worker died."""
+    in_flight: dict[Any, tuple[Cell, int]] = {}
+    while queue or in_flight:
+        while queue and len(in_flight) < backend.capacity:
+            cell, attempt = queue.popleft()
+            in_flight[backend.submit(cell)] = (cell, attempt)
+        for handle, outcome in backend.wait(list(in_flight)):
+            cell, attempt = in_flight.pop(handle)
+            if outcome.lost and attempt < MAX_ATTEMPTS:
+                queue.append((cell, attempt + 1))
+                continue
+            key = cell.key(version)
+            error = outcome.error
+            if outcome.result is not None and outcome.code_version != code_version():
+                error = f"worker runs code version {outcome.code_version}, this sweep {code_version()}"
+            if error is None:
+                store.add_result(key, outcome.result)
+                counts["ok"] += 1
+                counts["successes"] += int(outcome.result.success)
+            else:
+                store.add_failure(key, error, outcome.wall_time)
+                counts["failed"] += 1
+            bar.update(1)
+            bar.set_postfix(successes=f"{counts['successes']}/{counts['ok']}", failed=counts["failed"])
+
+
+def check_policies(specs: Iterable[PolicySpec]) -> None:
+    """Build each distinct policy once here, so that a policy that cannot exist stops the sweep before it starts."""
+    seen = set()
+    for spec in specs:
+        if (spec.name, spec.params_json) not in seen:
+            seen.add((spec.name, spec.params_json))
+            make_policy(spec, seed=0)

@@ -1,0 +1,120 @@
+"""One trial: a policy on a setup from a seed until success or the time limit, measured from the world (SPEC 6)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Iterable
+
+import numpy as np
+
+import chainenv
+from evaluation.measures import ExplorationGrid, behaviour_counts, chain_measures
+from evaluation.policies import Policy, PolicySpec, make_policy
+from evaluation.setups import TIME_LIMIT, Setup
+
+BEHAVIOURS = ("search", "explore", "chain", "finished")
+POLICY_SEED_STREAM = 0x5EED  # separates the policy's seed from the env's, which derive from the same trial seed
+MEASURES_VERSION = 1
+"""Bumped whenever a change here or in `measures` changes what a trial records (it is part of every stored key)."""
+
+
+def code_version() -> str:
+    """The version stored with every trial: the env package's and the measures'."""
+    return f"chainenv-{chainenv.__version__}/measures-{MEASURES_VERSION}"
+
+
+@dataclass(frozen=True)
+class Sample:
+    """The measures at one instant; `behaviours` (robots per behaviour) is policy-reported, None if not reported."""
+
+    time: float  # seconds, the requested instant
+    exploration: float  # share of the arena explored so far, [0, 1]
+    chain_robots: int
+    chain_reach: float  # metres
+    n_chains: int
+    behaviours: tuple[int, ...] | None = None  # counts in BEHAVIOURS order
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """What a trial gave. Times are simulated seconds; `wall_time` is the only field that differs between reruns."""
+
+    setup: Setup
+    seed: int
+    policy_seed: int
+    time_limit: float
+    success: bool
+    completion_time: float | None  # when the path that held 100 s was first established
+    first_path_time: float | None
+    path_robots: tuple[int, ...] | None  # the path at success
+    steps: int
+    sim_time: float
+    samples: tuple[Sample, ...] = ()  # instants the trial reached (it stops at success)
+    wall_time: float = 0.0
+
+    @property
+    def normalised_completion_time(self) -> float | None:
+        """Completion time x N (Fig. 7b): robot-seconds spent until completion."""
+        return None if self.completion_time is None else self.completion_time * self.setup.n_robots
+
+
+def default_policy_seed(seed: int) -> int:
+    """The policy seed a trial uses when none is given: derived from the trial seed, independent of the env's."""
+    return int(np.random.SeedSequence([seed, POLICY_SEED_STREAM]).generate_state(1)[0])
+
+
+def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed: int | None = None,
+              time_limit: float | None = None, sample_times: Iterable[float] | None = None,
+              config_overrides: dict[str, Any] | None = None) -> TrialResult:
+    """Run `policy` (a spec, or a ready object) on `setup` with env seed `seed`; sample measures at `sample_times`."""
+    start = time.perf_counter()
+    time_limit = TIME_LIMIT if time_limit is None else float(time_limit)
+    policy_seed = default_policy_seed(seed) if policy_seed is None else int(policy_seed)
+    config = chainenv.make_config(n_robots=setup.n_robots, prey_distance=setup.prey_distance,
+                                  **(config_overrides or {}))
+    max_cycles = math.ceil(time_limit / config.control_dt - 1e-9)
+    env = chainenv.parallel_env(config.replace(max_cycles=max_cycles))
+    sample_steps = _sample_steps(sample_times or (), config.control_dt, time_limit)
+    if isinstance(policy, PolicySpec):
+        policy = make_policy(policy, seed=policy_seed)
+    observations, infos = env.reset(seed=seed)
+    policy.reset(list(env.possible_agents), policy_seed)
+    grid = ExplorationGrid(config) if sample_steps else None
+    samples: list[Sample] = []
+    terminated = False
+    step = 0
+    while True:
+        if grid is not None:
+            grid.update(env.world_state)
+            if step in sample_steps:
+                samples.append(_sample(sample_steps[step], grid, env, policy))
+        if not env.agents:
+            break
+        observations, _, terminations, _, infos = env.step(policy.act(observations))
+        terminated = any(terminations.values())
+        step += 1
+    info = infos[env.possible_agents[0]]
+    return TrialResult(setup=setup, seed=seed, policy_seed=policy_seed, time_limit=time_limit, success=terminated,
+                       completion_time=info["completion_time"] if terminated else None,
+                       first_path_time=info["first_path_time"],
+                       path_robots=tuple(int(r) for r in info["path_robots"]) if terminated else None,
+                       steps=step, sim_time=round(step * config.control_dt, 9), samples=tuple(samples),
+                       wall_time=time.perf_counter() - start)
+
+
+def _sample_steps(times: Iterable[float], dt: float, time_limit: float) -> dict[int, float]:
+    """Control step -> requested instant; an instant is measured at the step nearest to it."""
+    steps: dict[int, float] = {}
+    for t in sorted(set(float(t) for t in times)):
+        if not 0 <= t <= time_limit + 1e-9:
+            raise ValueError(f"sample time {t:g} s lies outside the trial (0 to {time_limit:g} s)")
+        steps[round(t / dt)] = t
+    return steps
+
+
+def _sample(instant: float, grid: ExplorationGrid, env: chainenv.ChainEnv, policy: Policy) -> Sample:
+    chain = chain_measures(env.chain_analysis)
+    return Sample(time=instant, exploration=grid.rate, chain_robots=chain.robots, chain_reach=chain.reach,
+                  n_chains=chain.n_chains, behaviours=behaviour_counts(getattr(policy, "behaviours", None)))

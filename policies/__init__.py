@@ -1,0 +1,5 @@
+"""Policies for chainenv: the paper's reference controller (and, with the `train` extra, learned policies)."""
+
+from policies.controller import Behaviour, ChainController
+
+__all__ = ["Behaviour", "ChainController"]

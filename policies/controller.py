@@ -1,0 +1,212 @@
+"""The paper's hand-coded controller (section 4, Fig. 3 and 4) as a vectorised policy over all robots of an env.
+
+Four behaviours -- search, explore, chain, finished -- each a sum of motor schemas (`policies.schemas`) plus
+collision avoidance, switched by the transitions of Fig. 4. The controller reads only observations and its own
+memory (behaviour, the colour it follows, outward or homeward, turn timers); it never touches the world.
+SPEC 5 and docs/model.md list the points the paper leaves open and what was chosen for each.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+from chainenv.layout import Led, ObservationLayout, make_actions, next_led
+from policies.perception import RED, Perception
+from policies import schemas
+
+PREY_FINISH_DISTANCE = 0.30  # explore -> finished when the prey is seen closer than this (paper 4)
+FINISHED_HOLD = 0.26  # a finished robot closes in on the prey until its centre is this near
+REACHED = 0.35  # an explorer this close to the member it follows goes on to the next one
+NEST_ARRIVAL = 0.35  # a homeward explorer following blue this close, seeing no yellow, is at the nest
+FRONT_IR = (13, 14, 0, 1, 2)  # the sensors within 50 degrees of straight ahead (for 15 sensors)
+OBSTACLE_IR = 0.2  # a front reading above this makes a searcher turn on the spot
+SEARCH_TURN_STEPS = (3, 15)  # range of the number of control steps a searcher turns
+TAIL_PREY_PULL = 0.5  # weight of the pull towards the prey for a chain tail that sees it (below the spacing pull)
+
+
+class Behaviour(IntEnum):
+    """The controller's four states (paper 4); the renderer colours robots by these values."""
+
+    SEARCH = 0
+    EXPLORE = 1
+    CHAIN = 2
+    FINISHED = 3
+
+
+def previous_led(led: np.ndarray) -> np.ndarray:
+    """LED of the chain position before `led` (towards the nest): yellow -> green -> blue -> yellow."""
+    return (led - 2) % 3 + 1
+
+
+class ChainController:
+    """Reference policy: `reset(agents, seed)`, then `act(observations) -> actions` for all robots at once."""
+
+    def __init__(self, p_explore_to_chain: float = 0.125, p_chain_to_explore: float = 0.004,
+                 seed: int | None = None, layout: ObservationLayout | None = None) -> None:
+        for name, p in (("p_explore_to_chain", p_explore_to_chain), ("p_chain_to_explore", p_chain_to_explore)):
+            if not isinstance(p, (int, float)) or isinstance(p, bool) or not 0.0 <= p <= 1.0:
+                raise ValueError(f"{name} = {p!r} must be a probability in [0, 1]")
+        self.p_explore_to_chain = float(p_explore_to_chain)
+        self.p_chain_to_explore = float(p_chain_to_explore)
+        self.layout = layout or ObservationLayout(ir_count=15, blobs_per_colour=4)
+        angles = 2 * np.pi * np.arange(self.layout.ir_count) / self.layout.ir_count
+        self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
+        self._front_ir = [i % self.layout.ir_count for i in FRONT_IR]
+        self._seed = seed
+        self.agents: list[str] = []
+
+    @property
+    def params(self) -> dict[str, float]:
+        return {"p_explore_to_chain": self.p_explore_to_chain, "p_chain_to_explore": self.p_chain_to_explore}
+
+    def reset(self, agents: list[str], seed: int | None = None) -> None:
+        """Start an episode: every robot searches. `seed` (or the constructor's) fixes all random draws."""
+        n = len(agents)
+        self.agents = list(agents)
+        self._rng = np.random.default_rng(self._seed if seed is None else seed)
+        self.behaviour = np.full(n, Behaviour.SEARCH, dtype=np.int64)  # (n,)
+        self.follow = np.zeros(n, dtype=np.int64)  # (n,) LED followed (explore) or of the previous neighbour
+        self.homeward = np.zeros(n, dtype=bool)  # (n,) explorer that left a chain, going back to the nest
+        self.circle_sign = self._rng.choice([-1.0, 1.0], size=n)  # (n,) way an explorer passes round members
+        self.turn_steps = np.zeros(n, dtype=np.int64)  # (n,) control steps of on-the-spot turning left
+        self.turn_sign = np.ones(n)  # (n,)
+
+    @property
+    def behaviours(self) -> np.ndarray:
+        """Current behaviour of each robot, in agent order (for rendering and logging only)."""
+        return self.behaviour.copy()
+
+    def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        obs = self._stack(observations)
+        perception = Perception.from_observations(obs, self.layout)
+        self.transition(perception)
+        wheels = schemas.to_wheels(self.motion(perception))
+        actions = make_actions(wheels, self.leds())
+        return {agent: actions[i] for i, agent in enumerate(self.agents)}
+
+    def _stack(self, observations: dict[str, np.ndarray]) -> np.ndarray:
+        if not self.agents:
+            raise RuntimeError("call reset(agents, seed) before act()")
+        missing = [a for a in self.agents if a not in observations]
+        if missing:
+            raise ValueError(f"no observation for agent(s) {missing}")
+        obs = np.stack([observations[a] for a in self.agents])
+        if obs.shape[1] != self.layout.size:
+            raise ValueError(f"observations have {obs.shape[1]} values, the controller's layout expects "
+                             f"{self.layout.size}; pass layout=env.layout")
+        return obs
+
+    def leds(self) -> np.ndarray:
+        """(n,) LED per robot: chain members and finished robots show the colour after their previous neighbour."""
+        lit = (self.behaviour == Behaviour.CHAIN) | (self.behaviour == Behaviour.FINISHED)
+        return np.where(lit, next_led(self.follow), Led.OFF)
+
+    # --- transitions (Fig. 4); every rule reads the behaviour at the start of the step ---
+    def transition(self, p: Perception) -> None:
+        was = self.behaviour.copy()
+        join_draw = self._rng.random(p.n)
+        leave_draw = self._rng.random(p.n)
+        self._search_transitions(p, was == Behaviour.SEARCH)
+        self._explore_transitions(p, was == Behaviour.EXPLORE, join_draw)
+        self._chain_transitions(p, was == Behaviour.CHAIN, was == Behaviour.FINISHED, leave_draw)
+
+    def _search_transitions(self, p: Perception, search: np.ndarray) -> None:
+        start = search & p.sees_chain()  # the nest counts as a chain member; the prey is ignored
+        self._become(start, Behaviour.EXPLORE)
+        self.follow[start] = p.nearest_chain_led()[start]
+        self.homeward[start] = False
+
+    def _explore_transitions(self, p: Perception, explore: np.ndarray, join_draw: np.ndarray) -> None:
+        lost = explore & ~p.sees_chain()
+        self._become(lost, Behaviour.SEARCH)
+        explore = explore & ~lost
+        prey_seen = p.seen[:, RED]
+        finish = explore & prey_seen & (p.distance[:, RED] < PREY_FINISH_DISTANCE)
+        self._become(finish, Behaviour.FINISHED)
+        # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer heads for it and joins as the
+        # next member of the chain it follows where it would otherwise leave chain spacing of that member.
+        join_at_prey = (explore & prey_seen & ~finish & p.sees(self.follow)
+                        & (p.distance_to(self.follow) > schemas.CHAIN_SPACING))
+        self._become(join_at_prey, Behaviour.CHAIN)
+        explore = explore & ~finish & ~join_at_prey
+        reacquire = explore & ~p.sees(self.follow)
+        self.follow[reacquire] = p.nearest_chain_led()[reacquire]
+        outward = explore & ~self.homeward
+        ahead = next_led(self.follow)
+        reached = p.distance_to(self.follow) < REACHED  # passing the followed member: go on to the next
+        advance = outward & (reached | ~p.sees(self.follow)) & p.sees(ahead)
+        self.follow[advance] = ahead[advance]
+        # the tail is reached when the followed member is the only chain member in view (paper 4)
+        at_tail = outward & ~advance & p.sees(self.follow) & (p.chain_count == 1)
+        self._become(at_tail & (join_draw < self.p_explore_to_chain), Behaviour.CHAIN)
+        homeward = explore & self.homeward
+        behind = previous_led(self.follow)
+        back = homeward & (reached | ~p.sees(self.follow)) & p.sees(behind)
+        self.follow[back] = behind[back]
+        at_nest = (homeward & ~back & (self.follow == Led.BLUE) & (p.distance_to(self.follow) < NEST_ARRIVAL)
+                   & ~p.seen[:, Led.YELLOW])
+        self.homeward[at_nest] = False
+
+    def _chain_transitions(self, p: Perception, chain: np.ndarray, finished: np.ndarray,
+                           leave_draw: np.ndarray) -> None:
+        # Chain -> Search when the previous neighbour is lost (paper 4); finished robots too (docs/model.md).
+        lost_previous = (chain | finished) & ~p.sees(self.follow)
+        self._become(lost_previous, Behaviour.SEARCH)
+        at_tail = chain & ~lost_previous & ~p.sees(next_led(next_led(self.follow)))
+        leave = at_tail & (leave_draw < self.p_chain_to_explore)
+        self._become(leave, Behaviour.EXPLORE)
+        self.homeward[leave] = True
+
+    def _become(self, mask: np.ndarray, behaviour: Behaviour) -> None:
+        self.behaviour[mask] = behaviour
+
+    # --- motion: one vectorised function per behaviour, selected per robot ---
+    def motion(self, p: Perception) -> np.ndarray:
+        """(n, 2) desired-motion vectors: the active behaviour's schemas plus collision avoidance."""
+        by_behaviour = {Behaviour.SEARCH: self._search, Behaviour.EXPLORE: self._explore,
+                        Behaviour.CHAIN: self._chain, Behaviour.FINISHED: self._finished}
+        vectors = np.zeros((p.n, 2))
+        for behaviour, schema in by_behaviour.items():
+            mask = self.behaviour == behaviour
+            if mask.any():
+                vectors[mask] = schema(p)[mask]
+        return vectors + schemas.collision_avoidance(p, self._ir_directions)
+
+    def _search(self, p: Perception) -> np.ndarray:
+        """Random walk: straight ahead; on an obstacle in front, turn on the spot for a random while."""
+        starts = self._rng.integers(*SEARCH_TURN_STEPS, size=p.n)
+        signs = self._rng.choice([-1.0, 1.0], size=p.n)
+        searching = self.behaviour == Behaviour.SEARCH
+        blocked = searching & (self.turn_steps == 0) & (p.ir[:, self._front_ir].max(axis=1) > OBSTACLE_IR)
+        self.turn_steps[blocked] = starts[blocked]
+        self.turn_sign[blocked] = signs[blocked]
+        turning = searching & (self.turn_steps > 0)
+        self.turn_steps[turning] -= 1
+        return np.where(turning[:, None], schemas.turn_on_spot(self.turn_sign), schemas.go_straight(p.n))
+
+    def _explore(self, p: Perception) -> np.ndarray:
+        """Pass round the followed chain member at chain spacing, outward to the tail or homeward to the nest;
+        head for a prey in view (to finish next to it)."""
+        along = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign)
+        return np.where(p.seen[:, RED, None], schemas.approach(p.direction[:, RED]), along)
+
+    def _chain(self, p: Perception) -> np.ndarray:
+        """Hold chain spacing to the previous neighbour; align with the next one (Fig. 3b); a tail that sees the
+        prey leans towards it, so that the chain reaches it."""
+        to_previous = p.toward(self.follow)
+        vectors = schemas.keep_distance(to_previous, p.distance_to(self.follow))
+        own = next_led(self.follow)
+        has_next = p.sees(next_led(own))
+        vectors += np.where(has_next[:, None], schemas.align(to_previous, p.toward(next_led(own))), 0.0)
+        leaning = ~has_next & p.seen[:, RED]  # a tail in view of the prey stretches towards it
+        vectors += np.where(leaning[:, None], schemas.approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)
+        return vectors
+
+    def _finished(self, p: Perception) -> np.ndarray:
+        """Stay by the prey (close in until the centre is FINISHED_HOLD away) and within chain spacing of the
+        previous neighbour, so that the two keep seeing each other."""
+        closing = p.seen[:, RED] & (p.distance[:, RED] > FINISHED_HOLD)
+        vectors = np.where(closing[:, None], schemas.approach(p.direction[:, RED]), 0.0)
+        return vectors + schemas.keep_distance(p.toward(self.follow), p.distance_to(self.follow))

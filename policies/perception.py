@@ -1,0 +1,61 @@
+"""What the reference controller reads out of a stack of observations (n robots at once).
+
+Only the observation is used: nearest blob per camera colour, IR readings, own LED. Nothing here touches the world.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from chainenv.layout import BLOB_COS, BLOB_DISTANCE, BLOB_SIN, BLOB_VALID, CAMERA_COLOURS, ObservationLayout
+
+RED = CAMERA_COLOURS.index("red")  # camera-colour index of the prey; blue, green, yellow are 1, 2, 3 = their LED
+
+
+@dataclass(frozen=True)
+class Perception:
+    """The nearest blob of each camera colour and the IR readings, for every robot."""
+
+    ir: np.ndarray  # (n, ir_count) in [0, 1]
+    seen: np.ndarray  # (n, 4) bool: a blob of that colour is in view (red, blue, green, yellow)
+    direction: np.ndarray  # (n, 4, 2) unit vector to the nearest blob in the robot's frame (x ahead, y left)
+    distance: np.ndarray  # (n, 4) measured centre distance to the nearest blob (coarse beyond 0.30 m)
+    chain_count: np.ndarray  # (n,) blue, green and yellow blobs in view (chain members and the nest)
+
+    @classmethod
+    def from_observations(cls, obs: np.ndarray, layout: ObservationLayout) -> Perception:
+        blobs = [layout.blob_view(obs, colour) for colour in CAMERA_COLOURS]  # each (n, K, 4)
+        nearest = np.stack([b[:, 0, :] for b in blobs], axis=1)
+        chain_count = sum(np.count_nonzero(b[..., BLOB_VALID] > 0.5, axis=1) for b in blobs[1:])
+        return cls(ir=obs[:, layout.ir].astype(np.float64), chain_count=chain_count,
+                   seen=nearest[..., BLOB_VALID] > 0.5,
+                   direction=nearest[..., [BLOB_COS, BLOB_SIN]].astype(np.float64),
+                   distance=nearest[..., BLOB_DISTANCE].astype(np.float64))
+
+    @property
+    def n(self) -> int:
+        return len(self.ir)
+
+    def sees_chain(self) -> np.ndarray:
+        """(n,) bool: any blue, green or yellow blob (chain member or nest) is in view."""
+        return self.seen[:, 1:].any(axis=1)
+
+    def nearest_chain_led(self) -> np.ndarray:
+        """(n,) LED value (1..3) of the nearest chain-coloured blob in view; 0 where none is."""
+        distance = np.where(self.seen[:, 1:], self.distance[:, 1:], np.inf)
+        return np.where(self.sees_chain(), np.argmin(distance, axis=1) + 1, 0)
+
+    def sees(self, colour: np.ndarray) -> np.ndarray:
+        """(n,) bool: robot i sees a blob of camera colour colour[i]."""
+        return self.seen[np.arange(self.n), colour]
+
+    def toward(self, colour: np.ndarray) -> np.ndarray:
+        """(n, 2) unit vector to the nearest blob of colour[i] (meaningful only where `sees`)."""
+        return self.direction[np.arange(self.n), colour]
+
+    def distance_to(self, colour: np.ndarray) -> np.ndarray:
+        """(n,) measured distance to the nearest blob of colour[i]; inf where none is in view."""
+        d = self.distance[np.arange(self.n), colour]
+        return np.where(self.sees(colour), d, np.inf)

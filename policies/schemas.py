@@ -1,0 +1,80 @@
+"""Motor schemas (paper 4, after Arkin): each returns a desired-motion vector per robot in its own frame
+(x ahead, y to the left, length 1 = full speed); the active ones are summed and turned into wheel speeds.
+
+All functions are vectorised over robots: arrays (n, ...) in, (n, 2) out. The same schemas drive the reference
+controller and the behaviour-level action wrapper for learning, so neither has its own copy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from policies.perception import Perception
+
+CHAIN_SPACING = 0.30  # metres between a chain member and its previous neighbour (paper 4)
+SPACING_DEADBAND = 0.04  # closer than CHAIN_SPACING - this: back off; farther than CHAIN_SPACING: close in
+ALIGN_BELOW = np.radians(120.0)  # a member aligns when the angle to its two neighbours is under this (Fig. 3b)
+AVOID_GAIN = 2.0
+ALIGN_GAIN = 0.6  # below the spacing pull (1), so that aligning never drags a member out of sight of its previous
+STOP_BELOW = 0.05  # vectors shorter than this leave the robot standing
+MAX_TURN = 1.0  # wheel-speed difference (fraction of max speed) at a heading error of TURN_SATURATION
+TURN_SATURATION = 1.0  # radians
+
+
+def collision_avoidance(perception: Perception, ir_directions: np.ndarray) -> np.ndarray:
+    """Away from every IR activation, weighted by its strength (always active, paper 4)."""
+    return -AVOID_GAIN * perception.ir @ ir_directions  # (n, 15) @ (15, 2)
+
+
+def go_straight(n: int) -> np.ndarray:
+    """Straight ahead at full speed (the search random walk between turns)."""
+    return np.tile([1.0, 0.0], (n, 1))
+
+
+def turn_on_spot(sign: np.ndarray) -> np.ndarray:
+    """Pure rotation to the left (sign +1) or right (-1): a sideways vector with no forward part."""
+    return np.stack([np.zeros_like(sign, dtype=float), sign.astype(float)], axis=1)
+
+
+def approach(direction: np.ndarray, gain: float = 1.0) -> np.ndarray:
+    """Towards a seen object."""
+    return gain * direction
+
+
+def circle_around(direction: np.ndarray, distance: np.ndarray, sign: np.ndarray,
+                  radius: float = CHAIN_SPACING) -> np.ndarray:
+    """Orbit an object at `radius`: tangential motion plus a radial correction (how explorers pass along a chain)."""
+    tangent = np.stack([-direction[:, 1], direction[:, 0]], axis=1) * sign[:, None]
+    radial = np.clip((distance - radius) / 0.1, -1.0, 1.0)[:, None] * direction
+    return tangent + radial
+
+
+def keep_distance(direction: np.ndarray, distance: np.ndarray) -> np.ndarray:
+    """Hold about CHAIN_SPACING from the previous neighbour: back off when closer, close in when farther."""
+    too_close = distance < CHAIN_SPACING - SPACING_DEADBAND
+    too_far = distance > CHAIN_SPACING
+    push = np.where(too_close, -1.0, np.where(too_far, 1.0, 0.0))
+    return push[:, None] * direction
+
+
+def align(to_previous: np.ndarray, to_next: np.ndarray) -> np.ndarray:
+    """Straighten a chain (Fig. 3b): when the neighbours lie under 120 degrees apart, move away from both."""
+    cos_angle = np.sum(to_previous * to_next, axis=1)
+    bent = cos_angle > np.cos(ALIGN_BELOW)
+    away = -(to_previous + to_next)
+    norm = np.linalg.norm(away, axis=1, keepdims=True)
+    away = np.divide(away, norm, out=np.zeros_like(away), where=norm > 1e-9)
+    return np.where(bent[:, None], ALIGN_GAIN * away, 0.0)
+
+
+def to_wheels(vectors: np.ndarray) -> np.ndarray:
+    """Turn desired-motion vectors (n, 2) into wheel speeds (n, 2) in [-1, 1]: steer towards the vector, drive
+    forward in proportion to how well the robot already faces it, never backwards."""
+    length = np.minimum(np.linalg.norm(vectors, axis=1), 1.0)
+    angle = np.arctan2(vectors[:, 1], vectors[:, 0])
+    forward = length * np.clip(np.cos(angle), 0.0, 1.0)
+    turn = MAX_TURN * np.clip(angle / TURN_SATURATION, -1.0, 1.0) * (length > 0)
+    wheels = np.stack([forward - turn, forward + turn], axis=1)
+    scale = np.maximum(np.abs(wheels).max(axis=1, keepdims=True), 1.0)
+    wheels = wheels / scale
+    return np.where((length < STOP_BELOW)[:, None], 0.0, wheels)

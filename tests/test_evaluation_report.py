@@ -1,0 +1,78 @@
+"""Reports and comparisons write their files: figures (PNG + SVG) and Markdown, from whatever a DB holds."""
+
+import numpy as np
+
+from evaluation import PolicySpec, Setup
+from evaluation.cli import main
+from evaluation.compare import run_compare
+from evaluation.presets import reference
+from evaluation.report import write_report
+from evaluation.setups import FIG6_SETS, fig6_instants
+from evaluation.stats import bootstrap_median_interval, wilson_interval
+from evaluation.store import Store
+from evaluation.sweep import make_cells
+from evaluation.trial import Sample, TrialResult
+
+PAIRS = [(1.0, 0.5), (0.125, 2.0**-8), (0.25, 2.0**-6), (2.0**-4, 2.0**-9)]
+SETUPS = [Setup(5, 0.6), Setup(10, 0.6), Setup(10, 1.8), Setup(10, 2.4), Setup(20, 3.0)]
+
+
+def synthetic_db(path, trials=6):
+    """A small DB of made-up reference results: a few pairs on a few setups, and Fig. 6 series."""
+    rng = np.random.default_rng(0)
+    with Store(path) as store:
+        for cell in make_cells([reference(p) for p in PAIRS], SETUPS, range(trials), 10_000.0):
+            success = rng.random() < 0.8
+            t = float(rng.uniform(100, 3000) * cell.setup.prey_distance) if success else None
+            store.add_result(cell.key("v"), result(cell, success, t))
+        for cell in make_cells([reference(s.pair) for s in FIG6_SETS[:3]], [Setup(10, None)], range(trials),
+                               10_000.0, fig6_instants()):
+            samples = tuple(Sample(t, min(1.0, t / 12_000 * rng.random()), int(rng.integers(0, 5)),
+                                   float(rng.uniform(0, 1.5)), 1) for t in cell.sample_times)
+            store.add_result(cell.key("v"), result(cell, False, None, samples))
+
+
+def result(cell, success, completion, samples=()):
+    return TrialResult(setup=cell.setup, seed=cell.seed, policy_seed=cell.policy_seed, time_limit=cell.time_limit,
+                       success=success, completion_time=completion, first_path_time=completion,
+                       path_robots=(0, 1) if success else None, steps=10, sim_time=1.2, samples=samples)
+
+
+def test_report_writes_every_figure_and_the_summary(tmp_path):
+    synthetic_db(tmp_path / "r.db")
+    written = write_report(tmp_path / "r.db", tmp_path / "out")
+    names = {p.name for p in written}
+    for figure in ("fig5_best_pairs", "success_heatmaps", "fig6_exploration", "fig7_completion"):
+        assert {f"{figure}.png", f"{figure}.svg"} <= names
+        assert (tmp_path / "out" / f"{figure}.png").stat().st_size > 10_000
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert "## Paper (section 5.2) vs ours, setup by setup" in summary
+    assert "| 10x1.8 |" in summary and "not run" in summary  # e.g. 15x1.2 has no data
+    assert "left two sets" in summary
+
+
+def test_report_on_a_db_without_pair_data_skips_figures_and_says_so(tmp_path):
+    with Store(tmp_path / "r.db") as store:
+        cell = make_cells([PolicySpec("random")], [Setup(3, 0.6)], [0], 30.0)[0]
+        store.add_result(cell.key("v"), result(cell, False, None))
+    assert main(["report", str(tmp_path / "r.db"), "--out", str(tmp_path / "out")]) == 0
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert summary.count("skipped: no data in this DB") == 4
+    assert not list((tmp_path / "out").glob("*.png"))
+
+
+def test_compare_writes_a_table_and_a_plot(tmp_path):
+    policies = [PolicySpec("random"), PolicySpec("random", {"p_led": 0.2})]
+    written = run_compare(policies, [Setup(3, 0.6)], [0, 1], tmp_path / "cmp", time_limit=6.0, workers=1,
+                          progress=False)
+    assert {p.name for p in written} == {"compare.png", "compare.svg", "compare.md"}
+    table = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "| 3x0.6 | random | 2 | 0 % [0, 66] |" in table and "random(p_led=0.2)" in table
+
+
+def test_intervals():
+    lo, hi = wilson_interval(8, 10)
+    assert (round(lo, 3), round(hi, 3)) == (0.490, 0.943)
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+    lo, hi = bootstrap_median_interval([1.0, 2.0, 3.0, 4.0, 100.0])
+    assert 1.0 <= lo <= 3.0 <= hi <= 100.0

@@ -1,0 +1,76 @@
+"""run_trial: reproducible from its seeds, samples at the requested instants, reports policy behaviours as such."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from chainenv import Led, make_action
+from evaluation import PolicySpec, PolicyUnavailable, Setup, make_policy, run_trial
+from evaluation.policies import resolve_spec
+from evaluation.trial import default_policy_seed
+
+
+class StillGreen:
+    """Stands still showing green; reports every robot as a chain member."""
+
+    def reset(self, agents, seed):
+        self.agents = agents
+
+    def act(self, observations):
+        return {a: make_action(0.0, 0.0, Led.GREEN) for a in self.agents}
+
+    @property
+    def behaviours(self):
+        return np.full(len(self.agents), 2)
+
+
+def without_wall_time(result):
+    return dataclasses.replace(result, wall_time=0.0)
+
+
+def test_random_policy_trial_is_reproducible():
+    runs = [run_trial(PolicySpec("random"), Setup(3, 0.6), seed=4, time_limit=20, sample_times=(0, 10, 20))
+            for _ in range(2)]
+    assert without_wall_time(runs[0]) == without_wall_time(runs[1])
+    other = run_trial(PolicySpec("random"), Setup(3, 0.6), seed=5, time_limit=20, sample_times=(0, 10, 20))
+    assert without_wall_time(other) != without_wall_time(runs[0])
+
+
+def test_trial_runs_to_the_time_limit_and_samples_each_instant():
+    result = run_trial(PolicySpec("random"), Setup(3, None), seed=0, time_limit=12, sample_times=(12, 0, 6))
+    assert not result.success and result.completion_time is None and result.path_robots is None
+    assert result.steps == 100 and result.sim_time == pytest.approx(12.0)
+    assert [s.time for s in result.samples] == [0.0, 6.0, 12.0]
+    rates = [s.exploration for s in result.samples]
+    assert rates == sorted(rates) and rates[0] == 0.0
+    assert all(s.behaviours is None for s in result.samples)
+    assert result.policy_seed == default_policy_seed(0) != 0
+
+
+def test_policy_reported_behaviours_and_lit_robots_explore():
+    result = run_trial(StillGreen(), Setup(4, None), seed=1, time_limit=2.4, sample_times=(0, 2.4))
+    assert result.samples[0].behaviours == (0, 0, 4, 0)
+    assert result.samples[0].exploration == 0.0  # LEDs are off until the first action
+    assert result.samples[1].exploration > 0.2
+
+
+def test_sample_time_outside_the_trial_is_refused():
+    with pytest.raises(ValueError, match="outside the trial"):
+        run_trial(PolicySpec("random"), Setup(3, None), seed=0, time_limit=5, sample_times=(6,))
+
+
+def test_normalised_completion_time():
+    result = dataclasses.replace(run_trial(PolicySpec("random"), Setup(3, 0.6), seed=0, time_limit=1),
+                                 completion_time=100.0)
+    assert result.normalised_completion_time == 300.0
+
+
+def test_registry_errors_are_clear_and_defaults_join_the_key():
+    with pytest.raises(PolicyUnavailable, match="unknown policy 'nope'"):
+        make_policy(PolicySpec("nope"), seed=0)
+    with pytest.raises(PolicyUnavailable, match="cannot import"):
+        make_policy(PolicySpec("no_such_module.Policy"), seed=0)
+    spec = resolve_spec(PolicySpec("reference", {"p_explore_to_chain": 1}))
+    assert spec.params == {"p_explore_to_chain": 1.0, "p_chain_to_explore": 2.0**-8}
+    assert isinstance(spec.params["p_explore_to_chain"], float)
