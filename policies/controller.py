@@ -23,6 +23,8 @@ NEST_ARRIVAL = 0.35  # a homeward explorer following blue this close, seeing no 
 FRONT_IR = (13, 14, 0, 1, 2)  # the sensors within 50 degrees of straight ahead (for 15 sensors)
 OBSTACLE_IR = 0.2  # a front reading above this makes a searcher turn on the spot
 SEARCH_TURN_STEPS = (3, 15)  # range of the number of control steps a searcher turns
+SUCCESSOR_DISTANCE = 0.40  # a next-colour member nearer than this (measured) is one's successor in the chain
+FOLDED = np.radians(60.0)  # a member whose two neighbours are closer together than this (in angle) leaves
 TAIL_PREY_PULL = 0.5  # weight of the pull towards the prey for a chain tail that sees it (below the spacing pull)
 
 
@@ -154,10 +156,20 @@ class ChainController:
         # Chain -> Search when the previous neighbour is lost (paper 4); finished robots too (docs/model.md).
         lost_previous = (chain | finished) & ~p.sees(self.follow)
         self._become(lost_previous, Behaviour.SEARCH)
-        at_tail = chain & ~lost_previous & ~p.sees(next_led(next_led(self.follow)))
+        # A member whose neighbours lie within FOLDED of each other is folded back on its chain; in a loop of
+        # members (no tail, so nobody ever leaves) one always is. It leaves for search (docs/model.md).
+        own = next_led(self.follow)
+        folded = (chain & ~lost_previous & self._has_successor(p)
+                  & (np.sum(p.toward(self.follow) * p.toward(next_led(own)), axis=1) > np.cos(FOLDED)))
+        self._become(folded, Behaviour.SEARCH)
+        at_tail = chain & ~lost_previous & ~folded & ~self._has_successor(p)
         leave = at_tail & (leave_draw < self.p_chain_to_explore)
         self._become(leave, Behaviour.EXPLORE)
         self.homeward[leave] = True
+
+    def _has_successor(self, p: Perception) -> np.ndarray:
+        """(n,) a member of the colour after one's own is in view within successor distance (not a tail)."""
+        return p.distance_to(next_led(next_led(self.follow))) < SUCCESSOR_DISTANCE
 
     def _become(self, mask: np.ndarray, behaviour: Behaviour) -> None:
         self.behaviour[mask] = behaviour
@@ -197,9 +209,9 @@ class ChainController:
         prey leans towards it, so that the chain reaches it."""
         to_previous = p.toward(self.follow)
         vectors = schemas.keep_distance(to_previous, p.distance_to(self.follow))
-        own = next_led(self.follow)
-        has_next = p.sees(next_led(own))
-        vectors += np.where(has_next[:, None], schemas.align(to_previous, p.toward(next_led(own))), 0.0)
+        has_next = self._has_successor(p)
+        to_next = p.toward(next_led(next_led(self.follow)))
+        vectors += np.where(has_next[:, None], schemas.align(to_previous, to_next), 0.0)
         leaning = ~has_next & p.seen[:, RED]  # a tail in view of the prey stretches towards it
         vectors += np.where(leaning[:, None], schemas.approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)
         return vectors

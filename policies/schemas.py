@@ -58,13 +58,14 @@ def keep_distance(direction: np.ndarray, distance: np.ndarray) -> np.ndarray:
 
 
 def align(to_previous: np.ndarray, to_next: np.ndarray) -> np.ndarray:
-    """Straighten a chain (Fig. 3b): when the neighbours lie under 120 degrees apart, move away from both."""
+    """Straighten a chain (Fig. 3b): when the two neighbours lie under 120 degrees apart, move towards the line
+    between them (along the bisector), which opens the angle."""
     cos_angle = np.sum(to_previous * to_next, axis=1)
     bent = cos_angle > np.cos(ALIGN_BELOW)
-    away = -(to_previous + to_next)
-    norm = np.linalg.norm(away, axis=1, keepdims=True)
-    away = np.divide(away, norm, out=np.zeros_like(away), where=norm > 1e-9)
-    return np.where(bent[:, None], ALIGN_GAIN * away, 0.0)
+    inward = to_previous + to_next
+    norm = np.linalg.norm(inward, axis=1, keepdims=True)
+    inward = np.divide(inward, norm, out=np.zeros_like(inward), where=norm > 1e-9)
+    return np.where(bent[:, None], ALIGN_GAIN * inward, 0.0)
 
 
 def to_wheels(vectors: np.ndarray) -> np.ndarray:

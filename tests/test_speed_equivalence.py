@@ -94,14 +94,33 @@ def run(scenario: Scenario, replay: np.ndarray | None = None, package=chainenv) 
     return {f"{scenario.name}/{k}": np.asarray(v) for k, v in trace.items() if len(v)}
 
 
+def platform_probe() -> dict[str, np.ndarray]:
+    """numpy's cos, sin, hypot and arctan2 on fixed arguments: which bits this machine's numpy gives (arctan2 is SVML
+    on AVX-512 machines, libm elsewhere)."""
+    x, y = np.random.default_rng(2026).uniform(-3.0, 3.0, (2, 512))
+    return {"probe/cos": np.cos(x), "probe/sin": np.sin(x), "probe/hypot": np.hypot(x, y),
+            "probe/arctan2": np.arctan2(y, x)}
+
+
 def load_fixture() -> dict[str, np.ndarray]:
     with np.load(FIXTURE) as data:
         return {k: data[k] for k in data.files}
 
 
+@pytest.fixture(scope="module")
+def expected() -> dict[str, np.ndarray]:
+    """The recorded trajectories; skipped where numpy's elementary functions give other bits than on the recording
+    machine (the original code would not reproduce them there either)."""
+    data = load_fixture()
+    for key, value in platform_probe().items():
+        if not np.array_equal(data[key], value):
+            pytest.skip(f"numpy's {key.split('/')[1]} differs from the recording machine's: the fixture is specific "
+                        "to that platform (tests/test_kernels.py still checks kernels == references here)")
+    return data
+
+
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda s: s.name)
-def test_trajectory_is_bit_identical_to_the_recorded_one(scenario):
-    expected = load_fixture()
+def test_trajectory_is_bit_identical_to_the_recorded_one(scenario, expected):
     got = run(scenario, replay=expected.get(f"{scenario.name}/actions"))
     prefix = f"{scenario.name}/"
     for key in ("positions", "headings"):
@@ -133,6 +152,57 @@ if __name__ == "__main__":
     arrays: dict[str, np.ndarray] = {}
     for s in SCENARIOS:
         arrays.update(run(s))
+    arrays.update(platform_probe())
     FIXTURE.parent.mkdir(exist_ok=True)
     np.savez_compressed(FIXTURE, **arrays)
     print(f"wrote {FIXTURE} ({FIXTURE.stat().st_size / 1024:.0f} KiB)")
+
+
+def _mixed_actions(agents: list[str], rng: np.random.Generator) -> list[dict]:
+    """Valid action dicts of many kinds: arrays of several dtypes, lists, reordered keys, values beyond [-1, 1]."""
+    matrix = rng.uniform(-1.5, 1.5, (len(agents), 6))
+    kinds = [
+        {a: matrix[i].astype(np.float32) for i, a in enumerate(agents)},
+        {a: matrix[i] for i, a in enumerate(agents)},
+        {a: matrix[i].astype(np.float16) for i, a in enumerate(agents)},
+        {a: (matrix[i] > 0).astype(bool) for i, a in enumerate(agents)},
+        {a: np.round(matrix[i]).astype(np.int64) for i, a in enumerate(agents)},
+        {a: matrix[i].tolist() for i, a in enumerate(agents)},
+        {a: matrix[i] if i % 2 else matrix[i].astype(np.float32) for i, a in enumerate(agents)},
+        {a: matrix[i] for i, a in reversed(list(enumerate(agents)))},
+    ]
+    return kinds
+
+
+def test_action_fast_path_gives_the_checked_matrix():
+    env = chainenv.parallel_env(n_robots=5)
+    env.reset(seed=0)
+    for actions in _mixed_actions(env.agents, np.random.default_rng(0)):
+        fast = env._action_matrix(actions)
+        checked = env._checked_action_matrix(actions)
+        assert fast.dtype == checked.dtype == np.float64
+        assert np.array_equal(fast.view(np.uint64), checked.view(np.uint64))
+
+
+@pytest.mark.parametrize("bad", ["nan", "shape", "text", "missing", "unknown", "ragged"])
+def test_action_fast_path_falls_back_to_the_same_errors(bad):
+    env = chainenv.parallel_env(n_robots=3)
+    env.reset(seed=0)
+    actions = {a: np.zeros(6, dtype=np.float32) for a in env.agents}
+    if bad == "nan":
+        actions["robot_1"] = np.full(6, np.nan)
+    elif bad == "shape":
+        actions = {a: np.zeros((1, 6)) for a in env.agents}
+    elif bad == "text":
+        actions["robot_2"] = "forward"
+    elif bad == "missing":
+        del actions["robot_0"]
+    elif bad == "unknown":
+        actions["robot_9"] = np.zeros(6)
+    elif bad == "ragged":
+        actions["robot_1"] = np.zeros(5)
+    with pytest.raises(ValueError) as fast:
+        env._action_matrix(actions)
+    with pytest.raises(ValueError) as checked:
+        env._checked_action_matrix(actions)
+    assert str(fast.value) == str(checked.value)

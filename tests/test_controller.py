@@ -1,0 +1,202 @@
+"""The reference controller: each Fig. 4 transition on hand-placed scenes, and paths end to end."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import chainenv
+from chainenv import Led, Scene, make_action
+from chainenv.sensors import observe
+from conftest import placed_state
+from policies import Behaviour, ChainController
+
+NO_NOISE = dict(ir_noise=0.0, camera_bearing_noise=0.0, camera_distance_noise=0.0)
+
+
+def observations(state, seed=0):
+    obs = observe(state, np.random.default_rng(seed))
+    return {f"robot_{i}": obs[i] for i in range(state.n_robots)}
+
+
+def controller(n, p_join=0.0, p_leave=0.0):
+    c = ChainController(p_join, p_leave, seed=0)
+    c.reset([f"robot_{i}" for i in range(n)], seed=0)
+    return c
+
+
+def led_of(action):
+    return int(np.argmax(action[2:]))
+
+
+def test_searcher_that_sees_blue_becomes_explorer_and_ignores_the_prey():
+    c = controller(2)
+    state = placed_state([[0.4, 0.0], [-1.0, 1.5]], prey=(-1.0, 1.0), **NO_NOISE)  # robot 1 sees only the prey
+    c.act(observations(state))
+    assert c.behaviours.tolist() == [Behaviour.EXPLORE, Behaviour.SEARCH]
+
+
+def test_explorer_at_a_tail_joins_with_certainty_and_shows_the_next_colour():
+    c = controller(1, p_join=1.0)
+    state = placed_state([[0.3, 0.0]], **NO_NOISE)  # only the nest in view: the tail of an empty chain
+    c.act(observations(state))
+    assert c.behaviours[0] == Behaviour.EXPLORE
+    actions = c.act(observations(state))
+    assert c.behaviours[0] == Behaviour.CHAIN
+    assert led_of(actions["robot_0"]) == Led.GREEN
+
+
+def test_explorer_joins_behind_a_yellow_tail_with_blue():
+    c = controller(1, p_join=1.0)
+    # robot 0 next to a yellow tail member far from the nest: it sees only that member
+    state = placed_state([[1.3, 0.0], [1.0, 0.0]], leds=[Led.OFF, Led.YELLOW], **NO_NOISE)
+    obs = {"robot_0": observations(state)["robot_0"]}
+    c.act(obs)
+    actions = c.act(obs)
+    assert c.behaviours[0] == Behaviour.CHAIN and led_of(actions["robot_0"]) == Led.BLUE
+
+
+def test_explorer_seeing_two_members_is_not_at_a_tail():
+    c = controller(1, p_join=1.0)
+    state = placed_state([[0.3, 0.0], [0.3, 0.3]], leds=[Led.OFF, Led.GREEN], **NO_NOISE)
+    obs = {"robot_0": observations(state)["robot_0"]}
+    for _ in range(5):
+        c.act(obs)
+    assert c.behaviours[0] == Behaviour.EXPLORE
+
+
+def test_tail_member_leaves_with_certainty_and_goes_home():
+    c = controller(1, p_join=1.0, p_leave=1.0)
+    state = placed_state([[0.3, 0.0]], **NO_NOISE)
+    obs = observations(state)
+    c.act(obs)
+    c.act(obs)
+    assert c.behaviours[0] == Behaviour.CHAIN
+    actions = c.act(obs)
+    assert c.behaviours[0] == Behaviour.EXPLORE and c.homeward[0]
+    assert led_of(actions["robot_0"]) == Led.OFF
+
+
+def test_member_with_a_successor_is_not_a_tail_and_stays():
+    c = controller(1, p_join=1.0, p_leave=1.0)
+    alone = placed_state([[0.3, 0.0]], **NO_NOISE)
+    c.act(observations(alone))
+    c.act(observations(alone))
+    with_successor = placed_state([[0.3, 0.0], [0.6, 0.0]], leds=[Led.GREEN, Led.YELLOW], **NO_NOISE)
+    for _ in range(10):
+        c.act({"robot_0": observations(with_successor)["robot_0"]})
+    assert c.behaviours[0] == Behaviour.CHAIN
+
+
+def test_member_whose_previous_neighbour_is_removed_searches_again():
+    c = controller(1, p_join=1.0)
+    # robot 0 joins behind a green member (it sees the green robot and not the nest)
+    scene = placed_state([[0.9, 0.0], [0.6, 0.0]], leds=[Led.OFF, Led.GREEN], **NO_NOISE)
+    obs = {"robot_0": observations(scene)["robot_0"]}
+    c.act(obs)
+    actions = c.act(obs)
+    assert c.behaviours[0] == Behaviour.CHAIN and led_of(actions["robot_0"]) == Led.YELLOW
+    gone = placed_state([[0.9, 0.0], [-2.0, -2.0]], leds=[Led.YELLOW, Led.OFF], **NO_NOISE)
+    c.act({"robot_0": observations(gone)["robot_0"]})
+    assert c.behaviours[0] == Behaviour.SEARCH
+
+
+def test_explorer_that_sees_the_prey_closer_than_030_finishes():
+    c = controller(1)
+    state = placed_state([[0.35, 0.0]], prey=(0.6, 0.0), **NO_NOISE)  # prey centre 0.25 m away, nest in view
+    obs = observations(state)
+    c.act(obs)
+    actions = c.act(obs)
+    assert c.behaviours[0] == Behaviour.FINISHED
+    assert led_of(actions["robot_0"]) == Led.GREEN  # the colour after the nest's blue
+
+
+def test_misaligned_member_aligns_and_the_angle_grows():
+    # nest, robot 0 (green) at 0.3 m, robot 1 (yellow) bent back at 90 degrees: robot 0 must open the angle
+    positions = np.array([[0.3, 0.0], [0.35, 0.3]])  # 99.5 degrees at robot 0; robot 1 cannot see the nest
+    env = chainenv.parallel_env(n_robots=2, prey_distance=None, **NO_NOISE)
+    ranges = np.tile([0.8, 0.4, 0.5, 0.5], (2, 1))
+    obs, _ = env.reset(seed=0, options={"scene": Scene(positions=positions, headings=np.zeros(2), ranges=ranges)})
+    obs, *_ = env.step({"robot_0": make_action(0, 0, "green"), "robot_1": make_action(0, 0, "yellow")})
+    c = controller(2)
+    c.behaviour[:] = Behaviour.CHAIN  # as if both had joined: robot 0 behind the nest, robot 1 behind robot 0
+    c.follow[:] = [Led.BLUE, Led.GREEN]
+
+    def angle_at_robot_0():
+        p = env.world_state.positions
+        a, b = -p[0], p[1] - p[0]
+        return np.degrees(np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b)))
+
+    before = angle_at_robot_0()
+    for _ in range(60):
+        obs, *_ = env.step(c.act(obs))
+    assert before == pytest.approx(99.5, abs=0.1)
+    assert angle_at_robot_0() > before + 20
+    assert c.behaviours.tolist() == [Behaviour.CHAIN, Behaviour.CHAIN]
+
+
+def run_until_success(n, d, seed, time_limit, **fields):
+    env = chainenv.parallel_env(n_robots=n, prey_distance=d, max_cycles=int(time_limit / 0.12), **fields)
+    c = ChainController(0.125, 0.004, layout=env.layout)
+    obs, _ = env.reset(seed=seed)
+    c.reset(env.agents, seed=seed)
+    terminated = {}
+    while env.agents:
+        obs, _, terminated, _, infos = env.step(c.act(obs))
+    return env, c, obs, bool(terminated.get("robot_0"))
+
+
+def test_five_robots_form_a_path_at_d_06_for_most_seeds():
+    successes = [run_until_success(5, 0.6, seed, 2000)[3] for seed in range(5)]
+    assert sum(successes) >= 4, successes
+
+
+def test_a_finished_chain_does_not_decompose():
+    # success_hold_time is set beyond the run, so the episode goes on after the path formed
+    env = chainenv.parallel_env(n_robots=5, prey_distance=0.6, success_hold_time=1e6, max_cycles=20000)
+    c = ChainController(0.125, 0.004, layout=env.layout)
+    obs, _ = env.reset(seed=1)
+    c.reset(env.agents, seed=1)
+    steps = 0
+    while not (env.chain_analysis.has_path and (c.behaviours == Behaviour.FINISHED).any()):
+        obs, *_ = env.step(c.act(obs))
+        steps += 1
+        assert steps < 15000, "no finished path formed"
+    held = 0
+    for _ in range(1000):
+        obs, *_ = env.step(c.act(obs))
+        held += env.chain_analysis.has_path
+    assert held == 1000
+
+
+def test_controller_reads_only_observations():
+    source = "\n".join(p.read_text() for p in Path("policies").glob("*.py") if p.name != "run.py")
+    for forbidden in ("world_state", "unwrapped", "chain_analysis", "chainenv.world", "chainenv.path"):
+        assert forbidden not in source, forbidden
+    # it acts on a plain dict of arrays, with no env anywhere
+    c = controller(3)
+    state = placed_state([[0.3, 0.0], [1.0, 1.0], [-1.0, 0.5]])
+    actions = c.act({k: v.copy() for k, v in observations(state).items()})
+    assert set(actions) == {"robot_0", "robot_1", "robot_2"}
+    assert all(a.shape == (6,) and np.all(np.abs(a) <= 1) for a in actions.values())
+
+
+def test_controller_is_reproducible_and_vectorised_over_robots():
+    env_a, c_a, obs_a, _ = run_until_success(5, 1.2, 3, 200)
+    env_b, c_b, obs_b, _ = run_until_success(5, 1.2, 3, 200)
+    assert np.array_equal(c_a.behaviours, c_b.behaviours)
+    assert np.array_equal(env_a.world_state.positions, env_b.world_state.positions)
+
+
+def test_bad_controller_input():
+    with pytest.raises(ValueError, match="p_explore_to_chain"):
+        ChainController(1.5, 0.1)
+    with pytest.raises(ValueError, match="p_chain_to_explore"):
+        ChainController(0.5, -0.1)
+    c = controller(2)
+    with pytest.raises(ValueError, match="robot_1"):
+        c.act({"robot_0": np.zeros(83, dtype=np.float32)})
+    with pytest.raises(ValueError, match="layout"):
+        c.act({"robot_0": np.zeros(10), "robot_1": np.zeros(10)})
+    with pytest.raises(RuntimeError, match="reset"):
+        ChainController().act({})
