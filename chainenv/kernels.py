@@ -5,11 +5,13 @@ Each kernel computes exactly what its plain numpy reference computes (`sensors.o
 bit-identical: no fastmath (LLVM then neither reorders nor fuses floating-point operations into FMAs), the same
 order of additions and multiplications as the numpy expressions, the same tie-breaking (stable sort, first
 argmax/argmin). The one elementary function whose numpy and libm results differ is arctan2 (numpy uses SVML on
-AVX-512 machines), so it is never evaluated here: the camera kernel hands the selected blobs' offsets back to
-numpy for `np.arctan2` and finishes in a second kernel. cos, sin, hypot, sqrt and floor are libm or IEEE in both.
+AVX-512 machines), so it is never evaluated here: `select_blobs` hands the selected blobs' offsets back to numpy
+for `np.arctan2`, and `assemble_observation` finishes. cos, sin, hypot, sqrt and floor are libm or IEEE in both.
 `tests/test_kernels.py` checks every kernel against its reference on random worlds.
 
-Compiled on first use and cached on disk (`cache=True`), so a new process pays only the cache load.
+Compiled on first use and cached on disk (`cache=True`), so a new process pays only the cache load. numba's cache
+does not see constants imported from other modules, so the layout constants are restated here and checked against
+`chainenv.layout` at import.
 """
 
 from __future__ import annotations
@@ -17,11 +19,19 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from chainenv import layout as _layout
+
 _jit = numba.njit(cache=True, nogil=True)
 
 N_COLOURS = 4  # camera colours, in CAMERA_COLOURS order: red, blue, green, yellow
 RED, BLUE = 0, 1
-BLOB_FIELDS = 4
+BLOB_FIELDS = 4  # per blob record: cos, sin, distance, valid
+N_LEDS = 4  # own-LED one-hot, last in the observation
+if (_layout.CAMERA_COLOURS[:2] != ("red", "blue") or len(_layout.CAMERA_COLOURS) != N_COLOURS
+        or _layout.BLOB_FIELDS != BLOB_FIELDS or (_layout.BLOB_COS, _layout.BLOB_SIN, _layout.BLOB_DISTANCE,
+                                                  _layout.BLOB_VALID) != (0, 1, 2, 3)
+        or len(_layout.Led) != N_LEDS):
+    raise ImportError("chainenv.kernels is out of step with chainenv.layout; update the kernels' constants")
 
 
 # --- physics ---
@@ -302,7 +312,7 @@ def assemble_observation(ir_clean: np.ndarray, headings: np.ndarray, leds: np.nd
     for i in range(n):
         for f in range(size):
             obs[i, f] = 0.0
-        obs[i, size - 4 + leds[i]] = 1.0
+        obs[i, size - N_LEDS + leds[i]] = 1.0
         for s in range(n_ir):
             clean = ir_clean[i, s]
             if clean > 0:
