@@ -37,6 +37,9 @@ class Behaviour(IntEnum):
     FINISHED = 3
 
 
+SEARCH, EXPLORE, CHAIN, FINISHED = (int(b) for b in Behaviour)  # plain ints: enum lookups are slow in the hot path
+
+
 def previous_led(led: np.ndarray) -> np.ndarray:
     """LED of the chain position before `led` (towards the nest): yellow -> green -> blue -> yellow."""
     return (led - 2) % 3 + 1
@@ -68,7 +71,7 @@ class ChainController:
         n = len(agents)
         self.agents = list(agents)
         self._rng = np.random.default_rng(self._seed if seed is None else seed)
-        self.behaviour = np.full(n, Behaviour.SEARCH, dtype=np.int64)  # (n,)
+        self.behaviour = np.full(n, SEARCH, dtype=np.int64)  # (n,)
         self.follow = np.zeros(n, dtype=np.int64)  # (n,) LED followed (explore) or of the previous neighbour
         self.homeward = np.zeros(n, dtype=bool)  # (n,) explorer that left a chain, going back to the nest
         self.circle_sign = self._rng.choice([-1.0, 1.0], size=n)  # (n,) way an explorer passes round members
@@ -102,7 +105,7 @@ class ChainController:
 
     def leds(self) -> np.ndarray:
         """(n,) LED per robot: chain members and finished robots show the colour after their previous neighbour."""
-        lit = (self.behaviour == Behaviour.CHAIN) | (self.behaviour == Behaviour.FINISHED)
+        lit = (self.behaviour == CHAIN) | (self.behaviour == FINISHED)
         return np.where(lit, next_led(self.follow), Led.OFF)
 
     # --- transitions (Fig. 4); every rule reads the behaviour at the start of the step ---
@@ -110,28 +113,28 @@ class ChainController:
         was = self.behaviour.copy()
         join_draw = self._rng.random(p.n)
         leave_draw = self._rng.random(p.n)
-        self._search_transitions(p, was == Behaviour.SEARCH)
-        self._explore_transitions(p, was == Behaviour.EXPLORE, join_draw)
-        self._chain_transitions(p, was == Behaviour.CHAIN, was == Behaviour.FINISHED, leave_draw)
+        self._search_transitions(p, was == SEARCH)
+        self._explore_transitions(p, was == EXPLORE, join_draw)
+        self._chain_transitions(p, was == CHAIN, was == FINISHED, leave_draw)
 
     def _search_transitions(self, p: Perception, search: np.ndarray) -> None:
         start = search & p.sees_chain()  # the nest counts as a chain member; the prey is ignored
-        self._become(start, Behaviour.EXPLORE)
+        self._become(start, EXPLORE)
         self.follow[start] = p.nearest_chain_led()[start]
         self.homeward[start] = False
 
     def _explore_transitions(self, p: Perception, explore: np.ndarray, join_draw: np.ndarray) -> None:
         lost = explore & ~p.sees_chain()
-        self._become(lost, Behaviour.SEARCH)
+        self._become(lost, SEARCH)
         explore = explore & ~lost
         prey_seen = p.seen[:, RED]
         finish = explore & prey_seen & (p.distance[:, RED] < PREY_FINISH_DISTANCE)
-        self._become(finish, Behaviour.FINISHED)
+        self._become(finish, FINISHED)
         # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer heads for it and joins as the
         # next member of the chain it follows where it would otherwise leave chain spacing of that member.
         join_at_prey = (explore & prey_seen & ~finish & p.sees(self.follow)
                         & (p.distance_to(self.follow) > schemas.CHAIN_SPACING))
-        self._become(join_at_prey, Behaviour.CHAIN)
+        self._become(join_at_prey, CHAIN)
         explore = explore & ~finish & ~join_at_prey
         reacquire = explore & ~p.sees(self.follow)
         self.follow[reacquire] = p.nearest_chain_led()[reacquire]
@@ -142,7 +145,7 @@ class ChainController:
         self.follow[advance] = ahead[advance]
         # the tail is reached when the followed member is the only chain member in view (paper 4)
         at_tail = outward & ~advance & p.sees(self.follow) & (p.chain_count == 1)
-        self._become(at_tail & (join_draw < self.p_explore_to_chain), Behaviour.CHAIN)
+        self._become(at_tail & (join_draw < self.p_explore_to_chain), CHAIN)
         homeward = explore & self.homeward
         behind = previous_led(self.follow)
         back = homeward & (reached | ~p.sees(self.follow)) & p.sees(behind)
@@ -155,30 +158,30 @@ class ChainController:
                            leave_draw: np.ndarray) -> None:
         # Chain -> Search when the previous neighbour is lost (paper 4); finished robots too (docs/model.md).
         lost_previous = (chain | finished) & ~p.sees(self.follow)
-        self._become(lost_previous, Behaviour.SEARCH)
+        self._become(lost_previous, SEARCH)
         # A member whose neighbours lie within FOLDED of each other is folded back on its chain; in a loop of
         # members (no tail, so nobody ever leaves) one always is. It leaves for search (docs/model.md).
         own = next_led(self.follow)
         folded = (chain & ~lost_previous & self._has_successor(p)
                   & (np.sum(p.toward(self.follow) * p.toward(next_led(own)), axis=1) > np.cos(FOLDED)))
-        self._become(folded, Behaviour.SEARCH)
+        self._become(folded, SEARCH)
         at_tail = chain & ~lost_previous & ~folded & ~self._has_successor(p)
         leave = at_tail & (leave_draw < self.p_chain_to_explore)
-        self._become(leave, Behaviour.EXPLORE)
+        self._become(leave, EXPLORE)
         self.homeward[leave] = True
 
     def _has_successor(self, p: Perception) -> np.ndarray:
         """(n,) a member of the colour after one's own is in view within successor distance (not a tail)."""
         return p.distance_to(next_led(next_led(self.follow))) < SUCCESSOR_DISTANCE
 
-    def _become(self, mask: np.ndarray, behaviour: Behaviour) -> None:
+    def _become(self, mask: np.ndarray, behaviour: int) -> None:
         self.behaviour[mask] = behaviour
 
     # --- motion: one vectorised function per behaviour, selected per robot ---
     def motion(self, p: Perception) -> np.ndarray:
         """(n, 2) desired-motion vectors: the active behaviour's schemas plus collision avoidance."""
-        by_behaviour = {Behaviour.SEARCH: self._search, Behaviour.EXPLORE: self._explore,
-                        Behaviour.CHAIN: self._chain, Behaviour.FINISHED: self._finished}
+        by_behaviour = {SEARCH: self._search, EXPLORE: self._explore, CHAIN: self._chain,
+                        FINISHED: self._finished}
         vectors = np.zeros((p.n, 2))
         for behaviour, schema in by_behaviour.items():
             mask = self.behaviour == behaviour
@@ -190,7 +193,7 @@ class ChainController:
         """Random walk: straight ahead; on an obstacle in front, turn on the spot for a random while."""
         starts = self._rng.integers(*SEARCH_TURN_STEPS, size=p.n)
         signs = self._rng.choice([-1.0, 1.0], size=p.n)
-        searching = self.behaviour == Behaviour.SEARCH
+        searching = self.behaviour == SEARCH
         blocked = searching & (self.turn_steps == 0) & (p.ir[:, self._front_ir].max(axis=1) > OBSTACLE_IR)
         self.turn_steps[blocked] = starts[blocked]
         self.turn_sign[blocked] = signs[blocked]

@@ -23,20 +23,21 @@ class Perception:
     direction: np.ndarray  # (n, 4, 2) unit vector to the nearest blob in the robot's frame (x ahead, y left)
     distance: np.ndarray  # (n, 4) measured centre distance to the nearest blob (coarse beyond 0.30 m)
     chain_count: np.ndarray  # (n,) blue, green and yellow blobs in view (chain members and the nest)
+    rows: np.ndarray  # (n,) 0 .. n-1, to pick one colour per robot
 
     @classmethod
     def from_observations(cls, obs: np.ndarray, layout: ObservationLayout) -> Perception:
         blobs = [layout.blob_view(obs, colour) for colour in CAMERA_COLOURS]  # each (n, K, 4)
         nearest = np.stack([b[:, 0, :] for b in blobs], axis=1)
         chain_count = sum(np.count_nonzero(b[..., BLOB_VALID] > 0.5, axis=1) for b in blobs[1:])
-        return cls(ir=obs[:, layout.ir].astype(np.float64), chain_count=chain_count,
+        return cls(ir=obs[:, layout.ir].astype(np.float64), chain_count=chain_count, rows=np.arange(len(obs)),
                    seen=nearest[..., BLOB_VALID] > 0.5,
                    direction=nearest[..., [BLOB_COS, BLOB_SIN]].astype(np.float64),
                    distance=nearest[..., BLOB_DISTANCE].astype(np.float64))
 
     @property
     def n(self) -> int:
-        return len(self.ir)
+        return len(self.rows)
 
     def sees_chain(self) -> np.ndarray:
         """(n,) bool: any blue, green or yellow blob (chain member or nest) is in view."""
@@ -49,13 +50,13 @@ class Perception:
 
     def sees(self, colour: np.ndarray) -> np.ndarray:
         """(n,) bool: robot i sees a blob of camera colour colour[i]."""
-        return self.seen[np.arange(self.n), colour]
+        return self.seen[self.rows, colour]
 
     def toward(self, colour: np.ndarray) -> np.ndarray:
         """(n, 2) unit vector to the nearest blob of colour[i] (meaningful only where `sees`)."""
-        return self.direction[np.arange(self.n), colour]
+        return self.direction[self.rows, colour]
 
     def distance_to(self, colour: np.ndarray) -> np.ndarray:
         """(n,) measured distance to the nearest blob of colour[i]; inf where none is in view."""
-        d = self.distance[np.arange(self.n), colour]
+        d = self.distance[self.rows, colour]
         return np.where(self.sees(colour), d, np.inf)

@@ -73,8 +73,8 @@ def to_wheels(vectors: np.ndarray) -> np.ndarray:
     forward in proportion to how well the robot already faces it, never backwards."""
     length = np.minimum(np.linalg.norm(vectors, axis=1), 1.0)
     angle = np.arctan2(vectors[:, 1], vectors[:, 0])
-    forward = length * np.clip(np.cos(angle), 0.0, 1.0)
-    turn = MAX_TURN * np.clip(angle / TURN_SATURATION, -1.0, 1.0) * (length > 0)
+    forward = length * np.minimum(np.maximum(np.cos(angle), 0.0), 1.0)  # min/max: np.clip is slow on small arrays
+    turn = MAX_TURN * np.minimum(np.maximum(angle / TURN_SATURATION, -1.0), 1.0) * (length > 0)
     wheels = np.stack([forward - turn, forward + turn], axis=1)
     scale = np.maximum(np.abs(wheels).max(axis=1, keepdims=True), 1.0)
     wheels = wheels / scale
