@@ -14,6 +14,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 REWARD_SCHEMES = ("sparse", "shaped")
+MAX_COUNT = 1000
+"""Upper bound of the count fields that size arrays or loops per step (ir_count, blobs_per_colour,
+physics_substeps): far above any sensible model, low enough that a typo is refused instead of exhausting memory."""
 
 
 def _doc(text: str, **kwargs: Any) -> Any:
@@ -80,6 +83,12 @@ class ChainEnvConfig:
         for name in non_negative:
             _require(getattr(self, name) >= 0, name, getattr(self, name), "must be >= 0")
         _require(self.n_robots >= 1, "n_robots", self.n_robots, "must be >= 1")
+        for name in ("ir_count", "blobs_per_colour", "physics_substeps"):
+            _require(getattr(self, name) <= MAX_COUNT, name, getattr(self, name), f"must be <= {MAX_COUNT}")
+        moment = self.robot_mass * self.robot_radius * self.robot_radius / 2
+        _require(0 < moment < math.inf, "robot_diameter", self.robot_diameter,
+                 f"with robot_mass = {self.robot_mass!r} gives a robot moment of inertia {moment!r}; "
+                 "it must be > 0 and finite")
         _require(0 <= self.shaping_gamma <= 1, "shaping_gamma", self.shaping_gamma, "must lie in [0, 1]")
         _require(self.red_range_max >= self.red_range_min, "red_range_max", self.red_range_max,
                  f"must be >= red_range_min ({self.red_range_min})")
@@ -87,11 +96,15 @@ class ChainEnvConfig:
                  f"must be >= led_range_min ({self.led_range_min})")
         _require(self.reward in REWARD_SCHEMES, "reward", self.reward, f"must be one of {REWARD_SCHEMES}")
         half_free = self.half_size - self.nest_radius
-        _require(half_free > self.robot_diameter, "arena_size", self.arena_size, "leaves no room around the nest")
+        _require(half_free > self.robot_diameter, "arena_size", self.arena_size,
+                 f"leaves no room around the nest (nest_diameter = {self.nest_diameter!r}, "
+                 f"robot_diameter = {self.robot_diameter!r})")
         if self.prey_distance is not None:
             _check_prey_distance(self)
-        free_area = self.arena_size**2 - math.pi * (self.nest_radius**2 + self.prey_radius**2)
-        robot_area = self.n_robots * math.pi * self.robot_radius**2
+        # products, not **: a huge float squared must give inf, not OverflowError
+        free_area = self.arena_size * self.arena_size - math.pi * (self.nest_radius * self.nest_radius
+                                                                   + self.prey_radius * self.prey_radius)
+        robot_area = self.n_robots * math.pi * self.robot_radius * self.robot_radius
         _require(robot_area <= 0.3 * free_area, "n_robots", self.n_robots,
                  f"robots would cover over 30 % of the free arena ({self.arena_size} m square)")
 
@@ -126,7 +139,10 @@ class ChainEnvConfig:
 
 
 def _check_types(config: ChainEnvConfig) -> None:
-    """Refuse a value of the wrong type, naming the field (bools are not numbers here)."""
+    """Refuse a value of the wrong type, naming the field (bools are not numbers here).
+
+    An int given for a float field is stored as float (so that no kernel receives a Python int too large for int64).
+    """
     for f in dataclasses.fields(config):
         value = getattr(config, f.name)
         if f.name == "prey_distance" and value is None:
@@ -140,6 +156,13 @@ def _check_types(config: ChainEnvConfig) -> None:
         expected = "str" if f.name == "reward" else type(f.default).__name__
         if not ok:
             raise ValueError(f"config field {f.name!r}: expected {expected}, got {value!r} ({type(value).__name__})")
+        if expected == "float" and isinstance(value, int):
+            try:
+                value = float(value)
+            except OverflowError:
+                value = math.inf
+            if math.isfinite(value):
+                object.__setattr__(config, f.name, value)  # frozen: the one sanctioned write, during validation
         if isinstance(value, float):
             _require(math.isfinite(value), f.name, value, "must be finite")
 
@@ -148,7 +171,8 @@ def _check_prey_distance(config: ChainEnvConfig) -> None:
     """D must keep the prey clear of the nest and fully inside the arena in at least one direction."""
     d = config.prey_distance
     min_d = config.nest_radius + config.prey_radius
-    _require(d > min_d, "prey_distance", d, f"must exceed {min_d:g} m so the prey does not overlap the nest")
+    _require(d > min_d, "prey_distance", d, f"must exceed {min_d:g} m so the prey does not overlap the nest "
+             f"(nest_diameter = {config.nest_diameter!r}, prey_diameter = {config.prey_diameter!r})")
     max_d = (config.half_size - config.prey_radius) * math.sqrt(2)
     _require(d <= max_d, "prey_distance", d,
              f"does not fit the {config.arena_size} m arena: at most {max_d:.3f} m (towards a corner)")

@@ -194,7 +194,11 @@ class ChainEnv(ParallelEnv, EzPickle):
         matrix = np.empty((len(self.agents), ACTION_LAYOUT.size))
         for i, agent in enumerate(self.agents):
             action = actions[agent]
-            raw = np.asarray(action)
+            try:
+                raw = np.asarray(action)
+            except (ValueError, TypeError) as error:  # a ragged nested sequence
+                raise ValueError(f"action of {agent} is not an array of {ACTION_LAYOUT.size} numbers: "
+                                 f"{action!r} ({error})") from None
             if raw.dtype.kind not in "biuf":
                 raise ValueError(f"action of {agent} is not numeric: {action!r}")
             row = raw.astype(np.float64)

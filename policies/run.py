@@ -72,7 +72,8 @@ def run_episode(env: chainenv.ChainEnv, controller: ChainController, seed: int, 
     obs, infos = env.reset(seed=seed)
     controller.reset(env.agents, seed=policy_seed)
     dt = env.config.control_dt
-    bar = tqdm(total=round(env.config.max_cycles * dt), unit="sim s", disable=not progress, leave=False)
+    bar = tqdm(total=round(env.config.max_cycles * dt), unit="sim s", disable=not progress, leave=False,
+               mininterval=1.0)
     step = 0
     terminated = {}
     while env.agents:
