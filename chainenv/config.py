@@ -17,6 +17,9 @@ REWARD_SCHEMES = ("sparse", "shaped")
 MAX_COUNT = 1000
 """Upper bound of the count fields that size arrays or loops per step (ir_count, blobs_per_colour,
 physics_substeps): far above any sensible model, low enough that a typo is refused instead of exhausting memory."""
+MAX_SUBSTEP_TRAVEL = 0.25
+"""Most a robot may move in one physics step at full speed, in robot radii (the paper's model: 0.002 m = 0.033):
+beyond it pymunk misses collisions and robots pass through each other and the walls."""
 
 
 def _doc(text: str, **kwargs: Any) -> Any:
@@ -85,6 +88,13 @@ class ChainEnvConfig:
         _require(self.n_robots >= 1, "n_robots", self.n_robots, "must be >= 1")
         for name in ("ir_count", "blobs_per_colour", "physics_substeps"):
             _require(getattr(self, name) <= MAX_COUNT, name, getattr(self, name), f"must be <= {MAX_COUNT}")
+        _require(self.physics_dt > 0, "control_dt", self.control_dt,
+                 f"/ physics_substeps ({self.physics_substeps}) gives a physics step of 0 s")
+        travel = self.max_speed * self.physics_dt
+        _require(travel <= MAX_SUBSTEP_TRAVEL * self.robot_radius, "max_speed", self.max_speed,
+                 f"with control_dt = {self.control_dt!r} and physics_substeps = {self.physics_substeps} moves a "
+                 f"robot {travel:.3g} m per physics step, over {MAX_SUBSTEP_TRAVEL:g} x robot_diameter / 2 "
+                 f"({MAX_SUBSTEP_TRAVEL * self.robot_radius:.3g} m): collisions would be missed")
         moment = self.robot_mass * self.robot_radius * self.robot_radius / 2
         _require(0 < moment < math.inf, "robot_diameter", self.robot_diameter,
                  f"with robot_mass = {self.robot_mass!r} gives a robot moment of inertia {moment!r}; "
@@ -104,7 +114,10 @@ class ChainEnvConfig:
         # products, not **: a huge float squared must give inf, not OverflowError
         free_area = self.arena_size * self.arena_size - math.pi * (self.nest_radius * self.nest_radius
                                                                    + self.prey_radius * self.prey_radius)
-        robot_area = self.n_robots * math.pi * self.robot_radius * self.robot_radius
+        try:
+            robot_area = self.n_robots * math.pi * self.robot_radius * self.robot_radius
+        except OverflowError:  # an int n_robots beyond float range
+            robot_area = math.inf
         _require(robot_area <= 0.3 * free_area, "n_robots", self.n_robots,
                  f"robots would cover over 30 % of the free arena ({self.arena_size} m square)")
 

@@ -7,6 +7,7 @@ on success and are all truncated at `max_cycles`.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +37,19 @@ class Scene:
     headings: np.ndarray  # (n,)
     prey: np.ndarray | None = None  # (2,); None = no prey
     ranges: np.ndarray | None = None  # (n, 4)
+
+
+def _check_reset_arguments(seed: Any, options: Any) -> None:
+    """Refuse a seed that is not a non-negative int, or options that are not a dict with a `Scene`, by name."""
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0):
+        raise ValueError(f"reset seed must be a non-negative int or None, got {seed!r} ({type(seed).__name__})")
+    if options is None:
+        return
+    if not isinstance(options, dict):
+        raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+    scene = options.get("scene")
+    if scene is not None and not isinstance(scene, Scene):
+        raise ValueError(f"reset options['scene'] must be a chainenv.Scene, got {type(scene).__name__}")
 
 
 class ChainEnv(ParallelEnv, EzPickle):
@@ -92,6 +106,7 @@ class ChainEnv(ParallelEnv, EzPickle):
 
     # --- episode ---
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        _check_reset_arguments(seed, options)
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
         layout_rng, self._noise_rng = self._rng.spawn(2)

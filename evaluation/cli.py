@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -38,10 +39,21 @@ def _number(text: str) -> Any:
 
 
 def setup_arg(text: str) -> Setup:
+    """'10x1.8' -> Setup(10, 1.8), refused here (not as failed rows later) unless the env accepts it."""
+    import chainenv
+
     try:
-        return parse_setup(text)
+        setup = parse_setup(text)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from error
+    try:
+        chainenv.make_config(n_robots=setup.n_robots, prey_distance=setup.prey_distance)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(f"setup {text!r}: {error}") from error
+    return setup
+
+
+MAX_SEED = 2**63  # a seed is stored as an SQLite INTEGER (signed 64-bit)
 
 
 def seeds_arg(text: str) -> list[int]:
@@ -49,13 +61,14 @@ def seeds_arg(text: str) -> list[int]:
     seeds: list[int] = []
     try:
         for part in text.split(","):
-            first, _, last = part.partition("-")
-            lo, hi = int(first), int(last or first)
-            if hi < lo or lo < 0:
+            first, dash, last = part.partition("-")
+            lo, hi = int(first), int(last if dash else first)
+            if hi < lo or lo < 0 or hi >= MAX_SEED:
                 raise ValueError
             seeds.extend(range(lo, hi + 1))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected seeds like 0-19 or 0,5,7 or 0-9,20-29") from None
+        raise argparse.ArgumentTypeError(f"{text!r}: expected seeds like 0-19 or 0,5,7 or 0-9,20-29 "
+                                         f"(each in 0..{MAX_SEED - 1})") from None
     return seeds
 
 
@@ -65,8 +78,8 @@ def positive(kind: type) -> Any:
             value = kind(text)
         except ValueError:
             value = None
-        if value is None or value <= 0:
-            raise argparse.ArgumentTypeError(f"{text!r}: expected a positive {kind.__name__}")
+        if value is None or not value > 0 or not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected a positive finite {kind.__name__}")
         return value
     return parse
 

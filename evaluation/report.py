@@ -11,7 +11,7 @@ from evaluation.paper import fig6_rows, fig7_rows, format_rate, format_seconds, 
 from evaluation.presets import FIG6_SETUP
 from evaluation.setups import FIG6_SETS, PAPER_SETUPS, prob_label
 from evaluation.stats import PAIR_KEYS, Group, best_groups, group_trials
-from evaluation.store import Store
+from evaluation.store import Store, StoreError
 
 Series = dict[tuple[float, float], dict[float, dict[str, list[float]]]]
 
@@ -47,6 +47,10 @@ def write_report(db: str | Path, out: str | Path, policy: str | None = None) -> 
         all_rows = store.trials()
         policy = policy or pick_policy(all_rows)
         rows = [r for r in all_rows if r["policy"] == policy]
+        versions = sorted({r["code_version"] for r in rows})
+        if len(versions) > 1:
+            raise StoreError(f"{db} holds trials of policy {policy!r} from code versions {', '.join(versions)}; "
+                             "a report over several versions would count cells twice")
         series = fig6_series(store, rows)
     groups = group_trials(rows)
     notes = {s.pair: s.note for s in FIG6_SETS}

@@ -7,11 +7,12 @@ with their error and tried again on the next run. WAL mode keeps the file consis
 
 from __future__ import annotations
 
+import functools
 import json
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable, TypeVar
 
 from evaluation.setups import Setup
 from evaluation.trial import BEHAVIOURS, Sample, TrialResult
@@ -45,6 +46,25 @@ CREATE TABLE IF NOT EXISTS samples (
 
 class StoreError(RuntimeError):
     """The database cannot be used: another schema version, or not a results database."""
+
+
+_Method = TypeVar("_Method", bound=Callable[..., Any])
+
+
+def _clear_errors(method: _Method) -> _Method:
+    """Turn SQLite's errors for a damaged file (found by a read or write after opening) into a StoreError naming it."""
+
+    @functools.wraps(method)
+    def wrapper(self: Store, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return method(self, *args, **kwargs)
+        except (sqlite3.IntegrityError, sqlite3.ProgrammingError):
+            raise
+        except sqlite3.DatabaseError as error:
+            raise StoreError(f"{self.path} is damaged or not a results database ({error}); restore it from a "
+                             "backup, or rerun into a new --db file") from error
+
+    return wrapper  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -110,10 +130,25 @@ class Store:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    @_clear_errors
+    def code_versions(self) -> set[str]:
+        """The code versions of the stored trials."""
+        return {r[0] for r in self._db.execute("SELECT DISTINCT code_version FROM trials")}
+
+    def check_code_version(self, version: str) -> None:
+        """Refuse to add trials of `version` to a database that holds trials of other code versions: their numbers
+        may differ, and a report over both would count the same cell twice."""
+        others = sorted(self.code_versions() - {version})
+        if others:
+            raise StoreError(f"{self.path} holds trials of code version {', '.join(others)}; this code is {version}. "
+                             "Use a new --db file for this code, or the code that wrote it")
+
+    @_clear_errors
     def done_keys(self) -> set[str]:
         """Keys of the trials stored as finished ('ok'); failed ones are run again."""
         return {r[0] for r in self._db.execute("SELECT key FROM trials WHERE status='ok'")}
 
+    @_clear_errors
     def add_result(self, key: TrialKey, result: TrialResult) -> None:
         """Store one finished trial and its samples, in one transaction."""
         behaviour_source = "policy" if any(s.behaviours is not None for s in result.samples) else None
@@ -128,6 +163,7 @@ class Store:
                 f"INSERT INTO samples VALUES (?, ?, ?, ?, ?, ?, {', '.join('?' * len(BEHAVIOURS))})",
                 [(trial_id, *_sample_values(s)) for s in result.samples])
 
+    @_clear_errors
     def add_failure(self, key: TrialKey, error: str, wall_time: float = 0.0) -> None:
         """Store a cell whose trial raised, with its error text."""
         with self._transaction():
@@ -144,11 +180,13 @@ class Store:
         self._db.execute("BEGIN IMMEDIATE")
         return _Commit(self._db)
 
+    @_clear_errors
     def trials(self, where: str = "", params: Iterable[Any] = ()) -> list[dict[str, Any]]:
         """Trial rows as dicts, in key order (stable across runs)."""
         sql = f"SELECT * FROM trials {('WHERE ' + where) if where else ''} ORDER BY key"
         return [dict(r) for r in self._db.execute(sql, tuple(params))]
 
+    @_clear_errors
     def samples(self) -> list[dict[str, Any]]:
         """Sample rows joined with their trial's key, in key and time order."""
         sql = ("SELECT t.key, s.* FROM samples s JOIN trials t ON t.id = s.trial_id ORDER BY t.key, s.time")

@@ -21,7 +21,9 @@ from typing import Any, Iterable, Protocol
 
 from tqdm import tqdm
 
-from evaluation.policies import PolicySpec, make_policy, resolve_spec
+import chainenv
+
+from evaluation.policies import PolicySpec, PolicyUnavailable, make_policy, resolve_spec
 from evaluation.setups import Setup
 from evaluation.store import Store, TrialKey
 from evaluation.trial import TrialResult, code_version, default_policy_seed, run_trial
@@ -158,6 +160,8 @@ def run_sweep(cells: list[Cell], store: Store, workers: int | None = None, backe
     'ok', 'failed' and 'successes' of this run. Default workers: one per core; 1 runs in this process."""
     version = version or code_version()
     check_policies(c.policy for c in cells)
+    check_setups(cells)
+    store.check_code_version(version)
     done = store.done_keys()
     pending: dict[str, Cell] = {}
     for cell in cells:
@@ -207,10 +211,33 @@ def _drive(backend: Backend, queue: deque, store: Store, version: str, counts: d
             bar.set_postfix(successes=f"{counts['successes']}/{counts['ok']}", failed=counts["failed"])
 
 
+def check_setups(cells: Iterable[Cell]) -> None:
+    """Validate each distinct (setup, config overrides, time limit) here, so that a setup the env refuses stops the
+    sweep before it starts instead of filling the database with failed rows."""
+    seen = set()
+    for cell in cells:
+        marker = (cell.setup, json.dumps(cell.config_overrides, sort_keys=True), cell.time_limit)
+        if marker in seen:
+            continue
+        seen.add(marker)
+        if not 0 < cell.time_limit < float("inf"):
+            raise SweepError(f"time limit {cell.time_limit!r}: must be a positive finite number of seconds")
+        try:
+            chainenv.make_config(n_robots=cell.setup.n_robots, prey_distance=cell.setup.prey_distance,
+                                 **cell.config_overrides)
+        except ValueError as error:
+            raise SweepError(f"setup {cell.setup.label}: {error}") from error
+
+
 def check_policies(specs: Iterable[PolicySpec]) -> None:
     """Build each distinct policy once here, so that a policy that cannot exist stops the sweep before it starts."""
     seen = set()
     for spec in specs:
         if (spec.name, spec.params_json) not in seen:
             seen.add((spec.name, spec.params_json))
-            make_policy(spec, seed=0)
+            try:
+                make_policy(spec, seed=0)
+            except PolicyUnavailable:
+                raise
+            except Exception as error:  # noqa: BLE001 - bad parameters: say which policy, not a traceback
+                raise SweepError(f"policy {spec.label} cannot be built: {type(error).__name__}: {error}") from error

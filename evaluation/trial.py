@@ -71,6 +71,8 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
     """Run `policy` (a spec, or a ready object) on `setup` with env seed `seed`; sample measures at `sample_times`."""
     start = time.perf_counter()
     time_limit = TIME_LIMIT if time_limit is None else float(time_limit)
+    if not (0 < time_limit < math.inf):
+        raise ValueError(f"time_limit must be a positive finite number of seconds, got {time_limit!r}")
     policy_seed = default_policy_seed(seed) if policy_seed is None else int(policy_seed)
     config = chainenv.make_config(n_robots=setup.n_robots, prey_distance=setup.prey_distance,
                                   **(config_overrides or {}))

@@ -1,0 +1,159 @@
+"""Behaviour-level actions for learning: each robot picks one of the reference controller's primitives per step.
+
+`BehaviourActions(env)` is a ParallelEnv whose per-robot action is `Discrete(5)` (`Primitive`); `BehaviourExecutor`
+turns the choices into the env's wheel + LED actions with the controller's motor schemas (`policies.schemas`) and
+constants, and keeps the memory the primitives need (the colour each robot follows, its turn timer). The policy
+decides when to join and leave chains -- what the controller does with its two fixed probabilities.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+from gymnasium.spaces import Discrete
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import BaseParallelWrapper
+
+from chainenv.layout import Led, ObservationLayout, make_actions, next_led
+from policies import schemas
+from policies.controller import (FRONT_IR, OBSTACLE_IR, REACHED, SEARCH_TURN_STEPS, SUCCESSOR_DISTANCE,
+                                 TAIL_PREY_PULL, previous_led)
+from policies.perception import RED, Perception
+
+EXECUTOR_SEED_STREAM = 0xBE4A  # separates the executor's draws from the env's when both come from one seed
+
+
+class Primitive(IntEnum):
+    """The behaviour-level action of one robot."""
+
+    SEARCH = 0  # random walk: straight ahead, turn on the spot for a random while at an obstacle in front
+    OUTWARD = 1  # pass along the chain towards its tail, following the next colour once the followed one is reached
+    HOMEWARD = 2  # the same towards the nest, following the previous colour
+    HOLD = 3  # be a chain member: keep chain spacing to the followed colour, align, show the colour after it
+    APPROACH_PREY = 4  # head for the prey in view (straight ahead when none is)
+
+
+def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int], turn_steps: np.ndarray,
+                turn_sign: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Random walk of the `walking` robots: straight ahead; on an obstacle in front, turn on the spot for a random
+    while (updates `turn_steps` and `turn_sign` in place)."""
+    starts = rng.integers(*SEARCH_TURN_STEPS, size=p.n)
+    signs = rng.choice([-1.0, 1.0], size=p.n)
+    blocked = walking & (turn_steps == 0) & (p.ir[:, front_ir].max(axis=1) > OBSTACLE_IR)
+    turn_steps[blocked] = starts[blocked]
+    turn_sign[blocked] = signs[blocked]
+    turning = walking & (turn_steps > 0)
+    turn_steps[turning] -= 1
+    return np.where(turning[:, None], schemas.turn_on_spot(turn_sign), schemas.go_straight(p.n))
+
+
+def hold_chain(p: Perception, follow: np.ndarray) -> np.ndarray:
+    """A member behind a robot showing `follow`: chain spacing to it, alignment with a successor (Fig. 3b), and a
+    tail that sees the prey leans towards it."""
+    to_previous = p.toward(follow)
+    vectors = schemas.keep_distance(to_previous, p.distance_to(follow))
+    successor = next_led(next_led(follow))
+    has_next = p.distance_to(successor) < SUCCESSOR_DISTANCE
+    vectors += np.where(has_next[:, None], schemas.align(to_previous, p.toward(successor)), 0.0)
+    leaning = ~has_next & p.seen[:, RED]
+    return vectors + np.where(leaning[:, None], schemas.approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)
+
+
+class BehaviourExecutor:
+    """Primitives -> env actions for n robots at once, with the per-robot memory they need."""
+
+    def __init__(self, layout: ObservationLayout) -> None:
+        self.layout = layout
+        angles = 2 * np.pi * np.arange(layout.ir_count) / layout.ir_count
+        self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
+        self._front_ir = [i % layout.ir_count for i in FRONT_IR]
+        self._rng = np.random.default_rng()
+        self.reset(0)
+
+    def reset(self, n: int, seed: int | None = None) -> None:
+        """Forget all memory; `seed` fixes the random draws, None continues the current random stream."""
+        if seed is not None:
+            self._rng = np.random.default_rng([seed, EXECUTOR_SEED_STREAM])
+        self.follow = np.zeros(n, dtype=np.int64)  # (n,) LED followed (OUTWARD, HOMEWARD) or held behind (HOLD)
+        self.previous = np.full(n, -1, dtype=np.int64)  # (n,) last primitive, -1 before the first step
+        self.circle_sign = self._rng.choice([-1.0, 1.0], size=n)  # (n,) way a robot passes round members
+        self.turn_steps = np.zeros(n, dtype=np.int64)  # (n,) control steps of on-the-spot turning left
+        self.turn_sign = np.ones(n)  # (n,)
+
+    def __call__(self, obs: np.ndarray, choices: np.ndarray) -> np.ndarray:
+        """Observations (n, size) and primitives (n,) -> actions (n, 6)."""
+        choices = np.asarray(choices, dtype=np.int64).reshape(-1)
+        if len(choices) != len(self.follow) or not np.isin(choices, list(Primitive)).all():
+            raise ValueError(f"expected {len(self.follow)} primitives in 0..{len(Primitive) - 1}, got {choices}")
+        p = Perception.from_observations(obs, self.layout)
+        tracked = self._update_follow(p, choices)
+        orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign)
+        straight = schemas.go_straight(p.n)
+        motions = {
+            Primitive.SEARCH: lambda: search_walk(p, choices == Primitive.SEARCH, self._front_ir, self.turn_steps,
+                                                  self.turn_sign, self._rng),
+            Primitive.OUTWARD: lambda: np.where(tracked[:, None], orbit, straight),
+            Primitive.HOMEWARD: lambda: np.where(tracked[:, None], orbit, straight),
+            Primitive.HOLD: lambda: np.where(tracked[:, None], hold_chain(p, self.follow), 0.0),
+            Primitive.APPROACH_PREY: lambda: np.where(p.seen[:, RED, None],
+                                                      schemas.approach(p.direction[:, RED]), straight),
+        }
+        vectors = np.zeros((p.n, 2))
+        for primitive, motion in motions.items():
+            mask = choices == primitive
+            if mask.any():
+                vectors[mask] = motion()[mask]
+        vectors += schemas.collision_avoidance(p, self._ir_directions)
+        leds = np.where((choices == Primitive.HOLD) & tracked, next_led(self.follow), Led.OFF)
+        self.previous = choices
+        return make_actions(schemas.to_wheels(vectors), leds)
+
+    def _update_follow(self, p: Perception, choices: np.ndarray) -> np.ndarray:
+        """Take the nearest chain colour when HOLD starts or the followed colour is lost; OUTWARD and HOMEWARD go
+        on to the next (previous) colour once the followed member is reached. Returns (n,) the followed colour is
+        in view."""
+        lost = (self.follow == Led.OFF) | ~p.sees(self.follow)  # LED 0 is no colour (camera colour 0 is red)
+        pick = lost | ((choices == Primitive.HOLD) & (self.previous != Primitive.HOLD))
+        self.follow[pick] = p.nearest_chain_led()[pick]
+        tracked = (self.follow != Led.OFF) & p.sees(self.follow)
+        reached = tracked & (p.distance_to(self.follow) < REACHED)
+        for primitive, step in ((Primitive.OUTWARD, next_led), (Primitive.HOMEWARD, previous_led)):
+            onward = step(self.follow)
+            go_on = (choices == primitive) & reached & p.sees(onward)
+            self.follow[go_on] = onward[go_on]
+        return (self.follow != Led.OFF) & p.sees(self.follow)
+
+
+class BehaviourActions(BaseParallelWrapper):
+    """A chainenv ParallelEnv whose per-robot action is a `Primitive` (Discrete(5)); observations are unchanged."""
+
+    def __init__(self, env: ParallelEnv) -> None:
+        super().__init__(env)
+        self.executor = BehaviourExecutor(env.layout)
+        self._action_space = Discrete(len(Primitive))
+        self._observations: dict[str, np.ndarray] | None = None
+
+    def action_space(self, agent: str) -> Discrete:
+        self.env.action_space(agent)  # refuses unknown agents
+        return self._action_space
+
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        observations, infos = self.env.reset(seed=seed, options=options)
+        self.executor.reset(len(self.env.possible_agents), seed)
+        self._observations = observations
+        return observations, infos
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        if self._observations is None:
+            raise RuntimeError("call reset() before step()")
+        agents = self.env.possible_agents
+        missing = [a for a in agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for agent(s) {missing}; every robot acts every step")
+        obs = np.stack([self._observations[a] for a in agents])
+        env_actions = self.executor(obs, np.array([int(actions[a]) for a in agents]))
+        result = self.env.step(dict(zip(agents, env_actions)))
+        self._observations = result[0]
+        return result

@@ -1,0 +1,130 @@
+"""A saved SB3 model as a policy with the controller's protocol: `reset(agents, seed)`, `act(observations)`.
+
+Models made by `training.train_ppo` carry a `ModelCard` inside their zip (the attribute `chainenv_card`, which SB3
+saves and restores with the model): the observation layout and the action level they were trained for. Loading
+checks the card against the model's spaces and, when given, the env's layout, and refuses a mismatch by name.
+Needs the `train` extra (stable-baselines3).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from chainenv.layout import ACTION_LAYOUT, ObservationLayout
+from policies.behaviour_wrapper import BehaviourExecutor, Primitive
+
+ACTION_LEVELS = ("wheels", "behaviours")
+CARD_ATTRIBUTE = "chainenv_card"
+
+
+@dataclass(frozen=True)
+class ModelCard:
+    """What a learned model was made for; stored in its zip."""
+
+    action_level: str  # 'wheels' (the env's Box(6)) or 'behaviours' (Discrete(5) primitives)
+    ir_count: int
+    blobs_per_colour: int
+
+    def __post_init__(self) -> None:
+        if self.action_level not in ACTION_LEVELS:
+            raise ValueError(f"action_level {self.action_level!r} is not one of {ACTION_LEVELS}")
+
+    @property
+    def layout(self) -> ObservationLayout:
+        return ObservationLayout(ir_count=self.ir_count, blobs_per_colour=self.blobs_per_colour)
+
+    @classmethod
+    def for_layout(cls, layout: ObservationLayout, action_level: str) -> ModelCard:
+        return cls(action_level=action_level, ir_count=layout.ir_count, blobs_per_colour=layout.blobs_per_colour)
+
+
+def attach_card(model: Any, card: ModelCard) -> None:
+    """Make every later `model.save` (final model and checkpoints) carry `card`."""
+    setattr(model, CARD_ATTRIBUTE, asdict(card))
+
+
+class LearnedPolicy:
+    """A shared-parameter SB3 policy applied to every robot; deterministic actions unless told otherwise."""
+
+    def __init__(self, model: Any, card: ModelCard, deterministic: bool = True) -> None:
+        _check_spaces(model, card)
+        self.model = model
+        self.card = card
+        self.deterministic = deterministic
+        self._executor = BehaviourExecutor(card.layout) if card.action_level == "behaviours" else None
+        self.agents: list[str] = []
+
+    @classmethod
+    def load(cls, path: str | Path, layout: ObservationLayout | None = None,
+             deterministic: bool = True) -> LearnedPolicy:
+        """Load a PPO zip; with `layout` (e.g. `env.layout`), refuse a model made for another layout."""
+        from stable_baselines3 import PPO
+
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no model file {path}")
+        try:
+            model = PPO.load(path, device="cpu")
+        except (zipfile.BadZipFile, EOFError, KeyError, ValueError, RuntimeError) as error:
+            raise ValueError(f"{path} is not a readable SB3 model zip (truncated or corrupt?): {error}") from error
+        card = read_card(model, path)
+        if layout is not None and layout != card.layout:
+            raise ValueError(f"{path} was trained for observation layout {_describe(card.layout)}, "
+                             f"the env's layout is {_describe(layout)}")
+        return cls(model, card, deterministic)
+
+    def reset(self, agents: list[str], seed: int | None = None) -> None:
+        """Start an episode for `agents`; `seed` fixes the behaviour primitives' random turns."""
+        self.agents = list(agents)
+        if self._executor is not None:
+            self._executor.reset(len(agents), seed)
+
+    def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        if not self.agents:
+            raise RuntimeError("call reset(agents, seed) before act()")
+        obs = np.stack([observations[a] for a in self.agents])
+        if obs.shape[1] != self.card.layout.size:
+            raise ValueError(f"observations have {obs.shape[1]} values, the model was trained for layout "
+                             f"{_describe(self.card.layout)}")
+        choices, _ = self.model.predict(obs, deterministic=self.deterministic)
+        actions = choices if self._executor is None else self._executor(obs, choices)
+        return {agent: np.asarray(actions[i], dtype=np.float32) for i, agent in enumerate(self.agents)}
+
+
+def from_file(seed: int | None = None, path: str = "", deterministic: bool = True) -> LearnedPolicy:
+    """Factory for `evaluation` specs (`policies.learned.from_file:path=models/x.zip`); the trial's policy seed
+    reaches the policy through `reset`."""
+    return LearnedPolicy.load(path, deterministic=deterministic)
+
+
+def read_card(model: Any, source: str | Path) -> ModelCard:
+    """The card a loaded model carries, checked against its spaces; refuses a model without one."""
+    raw = getattr(model, CARD_ATTRIBUTE, None)
+    if not isinstance(raw, dict):
+        raise ValueError(f"{source} has no chainenv model card; before saving a model made outside "
+                         "training.train_ppo, call policies.learned.attach_card(model, ModelCard(...))")
+    card = ModelCard(**raw)
+    _check_spaces(model, card)
+    return card
+
+
+def _check_spaces(model: Any, card: ModelCard) -> None:
+    """Refuse a model whose spaces disagree with its card."""
+    shape = tuple(model.observation_space.shape)
+    if shape != (card.layout.size,):
+        raise ValueError(f"the model's observation space has shape {shape}, its card says layout "
+                         f"{_describe(card.layout)}")
+    action = model.action_space
+    expected = (len(Primitive),) if card.action_level == "behaviours" else (ACTION_LAYOUT.size,)
+    size = (int(action.n),) if hasattr(action, "n") else tuple(action.shape)
+    if size != expected:
+        raise ValueError(f"the model's action space {action} does not fit action level {card.action_level!r}")
+
+
+def _describe(layout: ObservationLayout) -> str:
+    return f"(ir_count={layout.ir_count}, blobs_per_colour={layout.blobs_per_colour}: {layout.size} values)"

@@ -1,0 +1,191 @@
+"""Shared-parameter PPO on chainenv (one policy for all robots), at the wheels or the behaviours action level.
+
+    python -m training.train_ppo --robots 3 --distance 0.6 --total-steps 2000 --out runs/tiny
+    python -m training.train_ppo --robots 10 --distance 0.6 1.2 --action-level behaviours --total-steps 2000000
+
+Writes OUT/model.zip (loadable with `policies.learned.LearnedPolicy.load`), OUT/train_config.json,
+OUT/checkpoints/, TensorBoard logs in OUT/tb/ (`charts/success_rate`, `charts/completion_time`,
+`charts/episodic_return`, SB3's `rollout/` and `train/`) and, with --eval-trials, OUT/eval.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Callable
+
+from pettingzoo import ParallelEnv
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import CheckpointCallback
+from stable_baselines3.common.vec_env import VecMonitor
+
+import chainenv
+from policies.behaviour_wrapper import BehaviourActions
+from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card, read_card
+from training.callbacks import ChartsCallback, TqdmCallback
+from training.vec_env import ParallelVecEnv
+
+EVAL_SEED_BASE = 1_000_000  # held-out evaluation seeds start here; training copies use seed .. seed + copies - 1
+
+
+def _arg(help_text: str, default: Any, **extra: Any) -> Any:
+    """A config field whose help text is kept in its metadata (read by the CLI)."""
+    return field(default=default, metadata={"help": help_text, **extra})
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run; every field is a command-line option (`--robots`, `--distance`, ...)."""
+
+    robots: int = _arg("number of robots N", 10)
+    distance: tuple[float, ...] = _arg("nest-prey distance D in metres; several = a curriculum, equal step shares",
+                                       (0.6,), nargs="+")
+    action_level: str = _arg("'wheels' (the env's Box(6) action) or 'behaviours' (Discrete(5) primitives)",
+                             "wheels", choices=ACTION_LEVELS)
+    reward: str = _arg("team reward scheme of the env", "sparse", choices=("sparse", "shaped"))
+    total_steps: int = _arg("total timesteps (agent-steps: one per robot and control step)", 1_000_000)
+    seed: int = _arg("seed of PPO and the env copies (copy j gets seed + j)", 0)
+    copies: int = _arg("env copies stepped together (slots = copies x robots)", 4)
+    episode_time: float = _arg("training episode time limit, simulated seconds", 2000.0)
+    n_steps: int = _arg("PPO rollout length per slot", 256)
+    batch_size: int = _arg("PPO minibatch size", 256)
+    n_epochs: int = _arg("PPO epochs per rollout", 10)
+    learning_rate: float = _arg("Adam learning rate", 3e-4)
+    gamma: float = _arg("discount (also the env's shaping_gamma)", 0.99)
+    ent_coef: float = _arg("entropy bonus weight", 0.0)
+    checkpoint_every: int = _arg("timesteps between checkpoints", 100_000)
+    eval_trials: int = _arg("held-out trials (seeds from 1,000,000) of the final model on the last D", 0)
+    eval_time: float = _arg("time limit of an evaluation trial, simulated seconds (paper: 10,000)", 10_000.0)
+    out: Path = _arg("output folder", Path("runs/ppo"))
+    resume: Path | None = _arg("checkpoint zip to continue from (its step count counts towards total-steps)",
+                               None)
+    progress: bool = _arg("show a progress bar", True)
+
+    def env_fields(self, distance: float) -> dict[str, Any]:
+        """The chainenv config fields of a training env at nest-prey distance `distance`."""
+        max_cycles = math.ceil(self.episode_time / chainenv.ChainEnvConfig().control_dt - 1e-9)
+        return dict(n_robots=self.robots, prey_distance=distance, reward=self.reward, shaping_gamma=self.gamma,
+                    max_cycles=max_cycles)
+
+
+def env_factory(cfg: TrainConfig, distance: float) -> Callable[[], ParallelEnv]:
+    """A function that builds one training env copy."""
+    env_fields = cfg.env_fields(distance)
+
+    def make() -> ParallelEnv:
+        env = chainenv.parallel_env(**env_fields)
+        return BehaviourActions(env) if cfg.action_level == "behaviours" else env
+
+    return make
+
+
+def make_vec_env(cfg: TrainConfig, distance: float) -> VecMonitor:
+    return VecMonitor(ParallelVecEnv(env_factory(cfg, distance), cfg.copies))
+
+
+def train(cfg: TrainConfig) -> Path:
+    """Run the whole training (every curriculum stage), save OUT/model.zip and return its path."""
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    (cfg.out / "train_config.json").write_text(json.dumps(_jsonable(cfg), indent=2) + "\n")
+    venv = make_vec_env(cfg, cfg.distance[0])
+    model = _make_model(cfg, venv)
+    shares = [cfg.total_steps * (i + 1) // len(cfg.distance) for i in range(len(cfg.distance))]
+    for stage, (distance, stage_end) in enumerate(zip(cfg.distance, shares)):
+        if stage > 0:
+            venv.close()
+            venv = make_vec_env(cfg, distance)
+            model.set_env(venv)
+        remaining = stage_end - model.num_timesteps
+        if remaining <= 0:
+            continue
+        callbacks = [ChartsCallback(cfg.robots),
+                     CheckpointCallback(max(cfg.checkpoint_every // venv.num_envs, 1), str(cfg.out / "checkpoints"),
+                                        name_prefix="ppo")]
+        if cfg.progress:
+            callbacks.append(TqdmCallback(remaining))
+        model.learn(remaining, callback=callbacks, tb_log_name="ppo", reset_num_timesteps=False)
+    venv.close()
+    path = cfg.out / "model.zip"
+    model.save(path)
+    if cfg.eval_trials:
+        evaluate(cfg, path)
+    return path
+
+
+def _make_model(cfg: TrainConfig, venv: VecMonitor) -> PPO:
+    """A new PPO model carrying its card, or the --resume checkpoint after checking its card against this run."""
+    card = ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], cfg.action_level)
+    if cfg.resume is not None:
+        model = PPO.load(cfg.resume, env=venv, device="cpu", tensorboard_log=str(cfg.out / "tb"))
+        if read_card(model, cfg.resume) != card:
+            raise ValueError(f"checkpoint {cfg.resume} was made for {read_card(model, cfg.resume)}, "
+                             f"this run is {card}")
+        return model
+    model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
+                learning_rate=cfg.learning_rate, gamma=cfg.gamma, ent_coef=cfg.ent_coef, seed=cfg.seed,
+                tensorboard_log=str(cfg.out / "tb"), device="cpu")
+    attach_card(model, card)
+    return model
+
+
+def evaluate(cfg: TrainConfig, path: Path) -> dict[str, Any]:
+    """The saved model on `eval_trials` held-out seeds at the last D, through `evaluation.run_trial`."""
+    from evaluation import Setup, run_trial
+
+    setup = Setup(cfg.robots, cfg.distance[-1])
+    policy = LearnedPolicy.load(path)
+    trials = [run_trial(policy, setup, seed=EVAL_SEED_BASE + i, time_limit=cfg.eval_time)
+              for i in range(cfg.eval_trials)]
+    summary = {"setup": setup.label, "time_limit": cfg.eval_time, "seeds": [t.seed for t in trials],
+               "success": [t.success for t in trials], "completion_time": [t.completion_time for t in trials],
+               "success_rate": sum(t.success for t in trials) / len(trials)}
+    (cfg.out / "eval.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _jsonable(cfg: TrainConfig) -> dict[str, Any]:
+    return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()}
+
+
+def parse_args(argv: list[str] | None = None) -> TrainConfig:
+    """The command line -> a TrainConfig; options and help come from the dataclass fields."""
+    parser = argparse.ArgumentParser(prog="python -m training.train_ppo", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    for f in fields(TrainConfig):
+        option = "--" + f.name.replace("_", "-")
+        extra = {k: v for k, v in f.metadata.items() if k != "help"}
+        if f.type == "bool":
+            parser.add_argument(option, action=argparse.BooleanOptionalAction, default=f.default,
+                                help=f.metadata["help"])
+            continue
+        kind = {"int": int, "float": float, "tuple[float, ...]": float, "Path": Path, "Path | None": Path}.get(
+            f.type, str)
+        parser.add_argument(option, type=kind, default=f.default, help=f.metadata["help"], **extra)
+    values = vars(parser.parse_args(argv))
+    values["distance"] = tuple(values["distance"])
+    for name in ("robots", "total_steps", "copies", "n_steps", "batch_size", "n_epochs", "checkpoint_every"):
+        if values[name] < 1:
+            parser.error(f"argument --{name.replace('_', '-')}: {values[name]} must be at least 1")
+    try:
+        for distance in values["distance"]:
+            chainenv.make_config(n_robots=values["robots"], prey_distance=distance)
+    except ValueError as error:
+        parser.error(str(error))
+    return TrainConfig(**values)
+
+
+def main(argv: list[str] | None = None) -> int:
+    cfg = parse_args(argv)
+    path = train(cfg)
+    print(f"model: {path}")
+    if cfg.eval_trials:
+        print(json.loads((cfg.out / "eval.json").read_text()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

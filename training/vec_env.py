@@ -1,0 +1,139 @@
+"""A native SB3 `VecEnv` over k copies of a ParallelEnv: one slot per robot, so one policy is shared by all robots.
+
+Slot i is robot i % n of copy i // n (robot-major within each copy). All robots of a copy end their episode
+together; the copy is then reset at once and every one of its slots reports `terminal_observation`,
+`TimeLimit.truncated` (a time-limit end, so PPO bootstraps) and `is_success` (SB3's `rollout/success_rate`).
+`seed(s)` then `reset()` resets copy j with seed s + j, which is what `PPO(..., seed=s)` does; later auto-resets
+continue each copy's own random stream, so a seeded run is reproducible.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from pettingzoo import ParallelEnv
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
+
+
+class ParallelVecEnv(VecEnv):
+    """k ParallelEnv copies made by `make_env`, as k x n SB3 slots (n = robots per copy, the same in every copy)."""
+
+    def __init__(self, make_env: Callable[[], ParallelEnv], n_copies: int = 1) -> None:
+        if n_copies < 1:
+            raise ValueError(f"n_copies = {n_copies} must be at least 1")
+        self.copies = [make_env() for _ in range(n_copies)]
+        if len({id(env) for env in self.copies}) != n_copies:
+            raise ValueError("make_env returned the same env object twice; it must build a new one per call")
+        self.agents = list(self.copies[0].possible_agents)
+        self.n_agents = len(self.agents)
+        first = self.copies[0]
+        for env in self.copies:
+            spaces = [(env.observation_space(a), env.action_space(a)) for a in env.possible_agents]
+            if env.possible_agents != self.agents or any(s != spaces[0] for s in spaces):
+                raise ValueError("every copy must have the same agents, all with one observation and action space")
+        super().__init__(n_copies * self.n_agents, first.observation_space(self.agents[0]),
+                         first.action_space(self.agents[0]))
+        self._obs = np.zeros((self.num_envs, *self.observation_space.shape), dtype=self.observation_space.dtype)
+        self._actions: np.ndarray | None = None
+
+    def _slots(self, copy: int) -> slice:
+        return slice(copy * self.n_agents, (copy + 1) * self.n_agents)
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """Seed the next `reset()`: copy j gets `seed + j`; returns each slot's (its copy's) seed."""
+        if seed is None:
+            seed = int(np.random.randint(0, np.iinfo(np.uint32).max, dtype=np.uint32))
+        self._seeds = [seed + i // self.n_agents for i in range(self.num_envs)]
+        return self._seeds
+
+    def reset(self) -> VecEnvObs:
+        for j, env in enumerate(self.copies):
+            first = j * self.n_agents
+            options = {"options": self._options[first]} if self._options[first] else {}
+            observations, infos = env.reset(seed=self._seeds[first], **options)
+            self._store(j, observations, infos)
+        self._reset_seeds()
+        self._reset_options()
+        return self._obs.copy()
+
+    def _store(self, copy: int, observations: dict, infos: dict) -> None:
+        """Keep a copy's fresh observations and reset infos in its slots."""
+        self._obs[self._slots(copy)] = np.stack([observations[a] for a in self.agents])
+        self.reset_infos[self._slots(copy)] = [dict(infos.get(a, {})) for a in self.agents]
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._actions is None:
+            raise RuntimeError("call step_async(actions) before step_wait()")
+        rewards = np.zeros(self.num_envs, dtype=np.float32)
+        dones = np.zeros(self.num_envs, dtype=bool)
+        infos: list[dict[str, Any]] = []
+        for j, env in enumerate(self.copies):
+            slots = self._slots(j)
+            actions = dict(zip(self.agents, self._actions[slots]))
+            observations, reward, terminated, truncated, info = env.step(actions)
+            rewards[slots] = [reward[a] for a in self.agents]
+            done = [terminated[a] or truncated[a] for a in self.agents]
+            dones[slots] = done
+            for a, d in zip(self.agents, done):
+                slot_info = dict(info.get(a, {}))
+                slot_info["TimeLimit.truncated"] = bool(truncated[a] and not terminated[a])
+                if d:
+                    slot_info["terminal_observation"] = np.array(observations[a])
+                    slot_info["is_success"] = bool(terminated[a])
+                infos.append(slot_info)
+            if all(done):
+                observations, reset_infos = env.reset()
+                self._store(j, observations, reset_infos)
+            elif any(done):
+                raise RuntimeError("robots of one copy ended their episode at different steps; "
+                                   "ParallelVecEnv needs all agents to end together")
+            else:
+                self._obs[slots] = np.stack([observations[a] for a in self.agents])
+        self._actions = None
+        return self._obs.copy(), rewards, dones, infos
+
+    def close(self) -> None:
+        for env in self.copies:
+            env.close()
+
+    def _copy_indices(self, indices: VecEnvIndices) -> list[int]:
+        """The copies behind some slots, each once, in order."""
+        return list(dict.fromkeys(i // self.n_agents for i in self._get_indices(indices)))
+
+    def _per_slot(self, values: dict[int, Any], indices: VecEnvIndices) -> list[Any]:
+        return [values[i // self.n_agents] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """The attribute of each slot's copy (one value per slot)."""
+        return self._per_slot({j: getattr(self.copies[j], attr_name) for j in self._copy_indices(indices)}, indices)
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set the attribute on the copies behind the slots (once per copy)."""
+        for j in self._copy_indices(indices):
+            setattr(self.copies[j], attr_name, value)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
+                   **method_kwargs: Any) -> list[Any]:
+        """Call the method once per copy behind the slots; each slot gets its copy's result."""
+        results = {j: getattr(self.copies[j], method_name)(*method_args, **method_kwargs)
+                   for j in self._copy_indices(indices)}
+        return self._per_slot(results, indices)
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        """Whether each slot's copy is, or wraps (through `.env`), an instance of `wrapper_class`."""
+        return self._per_slot({j: _is_wrapped(self.copies[j], wrapper_class)
+                               for j in self._copy_indices(indices)}, indices)
+
+
+def _is_wrapped(env: Any, wrapper_class: type) -> bool:
+    while env is not None:
+        if isinstance(env, wrapper_class):
+            return True
+        env = getattr(env, "env", None)
+    return False
