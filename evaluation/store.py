@@ -96,7 +96,11 @@ class Store:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self._db = sqlite3.connect(self.path, isolation_level=None)  # autocommit; transactions are explicit
+        try:
+            self._db = sqlite3.connect(self.path, isolation_level=None)  # autocommit; transactions are explicit
+        except sqlite3.Error as error:  # a directory, a missing parent folder, no permission
+            where = "is a directory" if self.path.is_dir() else f"cannot be opened ({error})"
+            raise StoreError(f"{self.path} is not a usable SQLite results database: it {where}") from error
         self._db.row_factory = sqlite3.Row
         try:
             self._db.execute("PRAGMA journal_mode=WAL")

@@ -18,8 +18,7 @@ from pettingzoo.utils import BaseParallelWrapper
 
 from chainenv.layout import Led, ObservationLayout, make_actions, next_led
 from policies import schemas
-from policies.controller import (FRONT_IR, OBSTACLE_IR, REACHED, SEARCH_TURN_STEPS, SUCCESSOR_DISTANCE,
-                                 TAIL_PREY_PULL, previous_led)
+from policies.controller import FRONT_IR, REACHED, previous_led
 from policies.perception import RED, Perception
 
 EXECUTOR_SEED_STREAM = 0xBE4A  # separates the executor's draws from the env's when both come from one seed
@@ -33,32 +32,6 @@ class Primitive(IntEnum):
     HOMEWARD = 2  # the same towards the nest, following the previous colour
     HOLD = 3  # be a chain member: keep chain spacing to the followed colour, align, show the colour after it
     APPROACH_PREY = 4  # head for the prey in view (straight ahead when none is)
-
-
-def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int], turn_steps: np.ndarray,
-                turn_sign: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Random walk of the `walking` robots: straight ahead; on an obstacle in front, turn on the spot for a random
-    while (updates `turn_steps` and `turn_sign` in place)."""
-    starts = rng.integers(*SEARCH_TURN_STEPS, size=p.n)
-    signs = rng.choice([-1.0, 1.0], size=p.n)
-    blocked = walking & (turn_steps == 0) & (p.ir[:, front_ir].max(axis=1) > OBSTACLE_IR)
-    turn_steps[blocked] = starts[blocked]
-    turn_sign[blocked] = signs[blocked]
-    turning = walking & (turn_steps > 0)
-    turn_steps[turning] -= 1
-    return np.where(turning[:, None], schemas.turn_on_spot(turn_sign), schemas.go_straight(p.n))
-
-
-def hold_chain(p: Perception, follow: np.ndarray) -> np.ndarray:
-    """A member behind a robot showing `follow`: chain spacing to it, alignment with a successor (Fig. 3b), and a
-    tail that sees the prey leans towards it."""
-    to_previous = p.toward(follow)
-    vectors = schemas.keep_distance(to_previous, p.distance_to(follow))
-    successor = next_led(next_led(follow))
-    has_next = p.distance_to(successor) < SUCCESSOR_DISTANCE
-    vectors += np.where(has_next[:, None], schemas.align(to_previous, p.toward(successor)), 0.0)
-    leaning = ~has_next & p.seen[:, RED]
-    return vectors + np.where(leaning[:, None], schemas.approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)
 
 
 class BehaviourExecutor:
@@ -92,11 +65,11 @@ class BehaviourExecutor:
         orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign)
         straight = schemas.go_straight(p.n)
         motions = {
-            Primitive.SEARCH: lambda: search_walk(p, choices == Primitive.SEARCH, self._front_ir, self.turn_steps,
+            Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir, self.turn_steps,
                                                   self.turn_sign, self._rng),
             Primitive.OUTWARD: lambda: np.where(tracked[:, None], orbit, straight),
             Primitive.HOMEWARD: lambda: np.where(tracked[:, None], orbit, straight),
-            Primitive.HOLD: lambda: np.where(tracked[:, None], hold_chain(p, self.follow), 0.0),
+            Primitive.HOLD: lambda: np.where(tracked[:, None], schemas.hold_chain(p, self.follow), 0.0),
             Primitive.APPROACH_PREY: lambda: np.where(p.seen[:, RED, None],
                                                       schemas.approach(p.direction[:, RED]), straight),
         }

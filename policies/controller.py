@@ -21,11 +21,7 @@ FINISHED_HOLD = 0.26  # a finished robot closes in on the prey until its centre 
 REACHED = 0.35  # an explorer this close to the member it follows goes on to the next one
 NEST_ARRIVAL = 0.35  # a homeward explorer following blue this close, seeing no yellow, is at the nest
 FRONT_IR = (13, 14, 0, 1, 2)  # the sensors within 50 degrees of straight ahead (for 15 sensors)
-OBSTACLE_IR = 0.2  # a front reading above this makes a searcher turn on the spot
-SEARCH_TURN_STEPS = (3, 15)  # range of the number of control steps a searcher turns
-SUCCESSOR_DISTANCE = 0.40  # a next-colour member nearer than this (measured) is one's successor in the chain
 FOLDED = np.radians(60.0)  # a member whose two neighbours are closer together than this (in angle) leaves
-TAIL_PREY_PULL = 0.5  # weight of the pull towards the prey for a chain tail that sees it (below the spacing pull)
 
 
 class Behaviour(IntEnum):
@@ -172,7 +168,7 @@ class ChainController:
 
     def _has_successor(self, p: Perception) -> np.ndarray:
         """(n,) a member of the colour after one's own is in view within successor distance (not a tail)."""
-        return p.distance_to(next_led(next_led(self.follow))) < SUCCESSOR_DISTANCE
+        return p.distance_to(next_led(next_led(self.follow))) < schemas.SUCCESSOR_DISTANCE
 
     def _become(self, mask: np.ndarray, behaviour: int) -> None:
         self.behaviour[mask] = behaviour
@@ -191,15 +187,8 @@ class ChainController:
 
     def _search(self, p: Perception) -> np.ndarray:
         """Random walk: straight ahead; on an obstacle in front, turn on the spot for a random while."""
-        starts = self._rng.integers(*SEARCH_TURN_STEPS, size=p.n)
-        signs = self._rng.choice([-1.0, 1.0], size=p.n)
-        searching = self.behaviour == SEARCH
-        blocked = searching & (self.turn_steps == 0) & (p.ir[:, self._front_ir].max(axis=1) > OBSTACLE_IR)
-        self.turn_steps[blocked] = starts[blocked]
-        self.turn_sign[blocked] = signs[blocked]
-        turning = searching & (self.turn_steps > 0)
-        self.turn_steps[turning] -= 1
-        return np.where(turning[:, None], schemas.turn_on_spot(self.turn_sign), schemas.go_straight(p.n))
+        return schemas.search_walk(p, self.behaviour == SEARCH, self._front_ir, self.turn_steps, self.turn_sign,
+                                   self._rng)
 
     def _explore(self, p: Perception) -> np.ndarray:
         """Pass round the followed chain member at chain spacing, outward to the tail or homeward to the nest;
@@ -208,20 +197,13 @@ class ChainController:
         return np.where(p.seen[:, RED, None], schemas.approach(p.direction[:, RED]), along)
 
     def _chain(self, p: Perception) -> np.ndarray:
-        """Hold chain spacing to the previous neighbour; align with the next one (Fig. 3b); a tail that sees the
-        prey leans towards it, so that the chain reaches it."""
-        to_previous = p.toward(self.follow)
-        vectors = schemas.keep_distance(to_previous, p.distance_to(self.follow))
-        has_next = self._has_successor(p)
-        to_next = p.toward(next_led(next_led(self.follow)))
-        vectors += np.where(has_next[:, None], schemas.align(to_previous, to_next), 0.0)
-        leaning = ~has_next & p.seen[:, RED]  # a tail in view of the prey stretches towards it
-        vectors += np.where(leaning[:, None], schemas.approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)
-        return vectors
+        """Hold chain spacing to the previous neighbour, align with a successor, lean a tail towards the prey."""
+        return schemas.hold_chain(p, self.follow)
 
     def _finished(self, p: Perception) -> np.ndarray:
         """Stay by the prey (close in until the centre is FINISHED_HOLD away) and within chain spacing of the
         previous neighbour, so that the two keep seeing each other."""
-        closing = p.seen[:, RED] & (p.distance[:, RED] > FINISHED_HOLD)
+        in_reach = p.distance_to(self.follow) <= schemas.CHAIN_SPACING  # never close in at the cost of the link
+        closing = p.seen[:, RED] & (p.distance[:, RED] > FINISHED_HOLD) & in_reach
         vectors = np.where(closing[:, None], schemas.approach(p.direction[:, RED]), 0.0)
         return vectors + schemas.keep_distance(p.toward(self.follow), p.distance_to(self.follow))

@@ -70,7 +70,7 @@ class LearnedPolicy:
             raise FileNotFoundError(f"no model file {path}")
         try:
             model = PPO.load(path, device="cpu")
-        except (zipfile.BadZipFile, EOFError, KeyError, ValueError, RuntimeError) as error:
+        except (zipfile.BadZipFile, EOFError, KeyError, ValueError, RuntimeError, AssertionError) as error:
             raise ValueError(f"{path} is not a readable SB3 model zip (truncated or corrupt?): {error}") from error
         card = read_card(model, path)
         if layout is not None and layout != card.layout:

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from policies.perception import Perception
+from chainenv.layout import next_led
+from policies.perception import RED, Perception
 
 CHAIN_SPACING = 0.30  # metres between a chain member and its previous neighbour (paper 4)
 SPACING_DEADBAND = 0.04  # closer than CHAIN_SPACING - this: back off; farther than CHAIN_SPACING: close in
@@ -17,6 +18,10 @@ ALIGN_BELOW = np.radians(120.0)  # a member aligns when the angle to its two nei
 AVOID_GAIN = 2.0
 ALIGN_GAIN = 0.6  # below the spacing pull (1), so that aligning never drags a member out of sight of its previous
 STOP_BELOW = 0.05  # vectors shorter than this leave the robot standing
+OBSTACLE_IR = 0.2  # a front reading above this makes a searcher turn on the spot
+SEARCH_TURN_STEPS = (3, 15)  # range of the number of control steps a searcher turns
+SUCCESSOR_DISTANCE = 0.40  # a next-colour member nearer than this (measured) is one's successor in the chain
+TAIL_PREY_PULL = 0.5  # weight of the pull towards the prey for a chain tail that sees it (below the spacing pull)
 MAX_TURN = 1.0  # wheel-speed difference (fraction of max speed) at a heading error of TURN_SATURATION
 TURN_SATURATION = 1.0  # radians
 
@@ -79,3 +84,29 @@ def to_wheels(vectors: np.ndarray) -> np.ndarray:
     scale = np.maximum(np.abs(wheels).max(axis=1, keepdims=True), 1.0)
     wheels = wheels / scale
     return np.where((length < STOP_BELOW)[:, None], 0.0, wheels)
+
+
+def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int], turn_steps: np.ndarray,
+                turn_sign: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Random walk of the `walking` robots: straight ahead; on an obstacle in front, turn on the spot for a random
+    while (updates `turn_steps` and `turn_sign` in place)."""
+    starts = rng.integers(*SEARCH_TURN_STEPS, size=p.n)
+    signs = rng.choice([-1.0, 1.0], size=p.n)
+    blocked = walking & (turn_steps == 0) & (p.ir[:, front_ir].max(axis=1) > OBSTACLE_IR)
+    turn_steps[blocked] = starts[blocked]
+    turn_sign[blocked] = signs[blocked]
+    turning = walking & (turn_steps > 0)
+    turn_steps[turning] -= 1
+    return np.where(turning[:, None], turn_on_spot(turn_sign), go_straight(p.n))
+
+
+def hold_chain(p: Perception, follow: np.ndarray) -> np.ndarray:
+    """A member behind a robot showing `follow`: chain spacing to it, alignment with a successor (Fig. 3b), and a
+    tail that sees the prey leans towards it."""
+    to_previous = p.toward(follow)
+    vectors = keep_distance(to_previous, p.distance_to(follow))
+    successor = next_led(next_led(follow))
+    has_next = p.distance_to(successor) < SUCCESSOR_DISTANCE
+    vectors += np.where(has_next[:, None], align(to_previous, p.toward(successor)), 0.0)
+    leaning = ~has_next & p.seen[:, RED]
+    return vectors + np.where(leaning[:, None], approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)

@@ -4,6 +4,7 @@ config value, action and reset argument is refused with one ValueError that name
 from __future__ import annotations
 
 import dataclasses
+import os
 import math
 
 import numpy as np
@@ -15,7 +16,7 @@ import chainenv
 from chainenv import ChainEnvConfig, Led, Scene, make_config
 
 OVERLAP_TOLERANCE = 0.005  # metres
-EXAMPLES = 25
+EXAMPLES = int(os.environ.get("CHAINENV_FUZZ_EXAMPLES", "50"))  # `make soak` raises it
 STEPS = 200
 MODE_LENGTH = 25  # steps each action mode is held, so robots press into walls and each other
 MODES = ("forward", "backward", "spin", "led_flicker", "random", "huge", "vector")
@@ -167,19 +168,23 @@ def test_extreme_values_are_refused_by_name_or_work(name, value):
     except ValueError as error:
         assert name in str(error), str(error)  # the culprit is named, in quotes or in the explanation
         return
-    env = chainenv.parallel_env(config.replace(max_cycles=min(config.max_cycles, 10**6)))
     with np.errstate(over="ignore"):  # observation bounds of 1e300 ranges are inf in float32, by design
+        env = chainenv.parallel_env(config.replace(max_cycles=min(config.max_cycles, 10**6)))
         observations, _ = env.reset(seed=0)
         for _ in range(3):
             observations, rewards, *_ = env.step({a: np.ones(6) for a in env.agents})
-    check_invariants(env, observations, rewards)
+        check_invariants(env, observations, rewards)
 
 
 def test_unknown_field_and_non_config_are_refused():
     with pytest.raises(ValueError, match="'n_robot'.*did you mean 'n_robots'"):
         make_config(n_robot=3)
-    with pytest.raises(ValueError, match="'robot_diameter'"):
-        make_config(robot_diameter=1e-200)  # moment of inertia underflows to 0: pymunk would assert deep inside
+    with pytest.raises(ValueError, match="'robot_diameter'.*robot_mass = 5e-324"):
+        make_config(robot_mass=5e-324)  # moment of inertia underflows to 0: pymunk would assert deep inside
+    with pytest.raises(ValueError, match="'max_speed' = 1000000.0 .* collisions would be missed"):
+        make_config(max_speed=10**6)  # robots would tunnel through walls and each other
+    with pytest.raises(ValueError, match="'control_dt' = 5e-324 / physics_substeps"):
+        make_config(control_dt=5e-324)
     with pytest.raises(ValueError, match="'ir_count' = 100000 must be <= 1000"):
         make_config(ir_count=100_000)
 

@@ -1,0 +1,211 @@
+"""Crash-safe sweeps, beyond tests/test_evaluation_sweep.py: kill -9 of a Ray sweep, worker processes killed in the
+pool and under Ray (retried), a raising cell on both (a failed row, the sweep goes on), databases of another code
+version refused, damaged databases refused however they are read."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from evaluation import PolicySpec, Setup
+from evaluation.report import write_report
+from evaluation.store import WALL_CLOCK_COLUMNS, Store, StoreError
+from evaluation.sweep import PoolBackend, make_cells, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
+SETUPS = [Setup(3, 0.6), Setup(3, None)]
+TIME_LIMIT = 30.0
+FAULTS = "reliability_faults"  # tests/reliability_faults.py, importable by workers (see its docstring)
+
+
+def rows(db: Path) -> tuple[list[dict], list[dict]]:
+    """Trial and sample rows without the columns that differ between runs (ids, wall clock)."""
+    with Store(db) as store:
+        trials = [{k: v for k, v in r.items() if k not in WALL_CLOCK_COLUMNS} for r in store.trials()]
+        samples = [{k: v for k, v in s.items() if k != "trial_id"} for s in store.samples()]
+    return trials, samples
+
+
+def count_ok(db: Path) -> int:
+    try:
+        with sqlite3.connect(db) as con:
+            return con.execute("SELECT count(*) FROM trials WHERE status='ok'").fetchone()[0]
+    except sqlite3.Error:
+        return 0
+
+
+def kill_tree(process: subprocess.Popen) -> int:
+    """SIGKILL a process, its group and every descendant (Ray's raylet, GCS and workers); returns how many."""
+    import psutil
+
+    victims = [psutil.Process(process.pid)] + psutil.Process(process.pid).children(recursive=True)
+    for victim in victims:
+        try:
+            victim.send_signal(signal.SIGKILL)
+        except psutil.NoSuchProcess:
+            pass
+    process.wait()
+    psutil.wait_procs(victims, timeout=20)
+    return len(victims)
+
+
+# --- kill -9 of a Ray sweep (first in the file: no Ray of this process is running yet) ------------------------------
+
+def test_ray_sweep_killed_mid_run_resumes_to_the_uninterrupted_rows(tmp_path):
+    pytest.importorskip("ray", reason="Ray is an optional extra (pip install 'chainenv[ray]')")
+    db = tmp_path / "killed.db"
+    command = [sys.executable, "-m", "evaluation", "sweep", "--policies", "random", "--setups", "3x0.6", "3xnone",
+               "--seeds", "0-15", "--time-limit", str(TIME_LIMIT), "--db", str(db), "--ray", "--workers", "2",
+               "--no-progress"]
+    sweep = subprocess.Popen(command, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while count_ok(db) < 3 and time.monotonic() < deadline and sweep.poll() is None:
+        time.sleep(0.02)
+    killed = kill_tree(sweep)
+    interrupted = count_ok(db)
+    assert killed > 2, "Ray's own processes should have been killed with the driver"
+    assert 3 <= interrupted < 32, "the kill should land mid-sweep"
+    subprocess.run(command, cwd=ROOT, check=True, capture_output=True, timeout=300)
+    assert count_ok(db) == 32
+    with Store(tmp_path / "clean.db") as store:
+        run_sweep(make_cells([PolicySpec("random")], SETUPS, range(16), TIME_LIMIT), store, workers=1,
+                  progress=False)
+    assert rows(db) == rows(tmp_path / "clean.db")
+
+
+# --- workers that die or raise -------------------------------------------------------------------------------------
+
+def fault_cells(tmp_path: Path, fault: str) -> list:
+    """Six cheap cells, one of which injects `fault` ('die': kill its worker once; 'raise': raise every time)."""
+    spec = (PolicySpec(f"{FAULTS}.DieOnce", {"marker": str(tmp_path / "died")}) if fault == "die"
+            else PolicySpec(f"{FAULTS}.Raising", {"fail": True}))
+    healthy = make_cells([PolicySpec(f"{FAULTS}.Still")], [Setup(3, 0.6)], range(5), 3.0)
+    return healthy[:2] + make_cells([spec], [Setup(3, 0.6)], [0], 3.0) + healthy[2:]
+
+
+def check_fault(store: Store, tmp_path: Path, fault: str, counts: dict) -> None:
+    by_policy = {r["policy"]: r for r in store.trials()}
+    assert len(store.trials()) == 6, "nothing lost, nothing duplicated"
+    if fault == "die":
+        assert counts == {"skipped": 0, "ok": 6, "failed": 0, "successes": 0}
+        assert int((tmp_path / "died").read_text()) != os.getpid(), "the fault must kill a worker, not the driver"
+        assert by_policy[f"{FAULTS}.DieOnce"]["status"] == "ok"
+    else:
+        assert counts == {"skipped": 0, "ok": 5, "failed": 1, "successes": 0}
+        failed = by_policy[f"{FAULTS}.Raising"]
+        assert failed["status"] == "failed" and failed["steps"] is None
+        assert "ZeroDivisionError: injected fault in Raising.act" in failed["error"]
+        assert "reliability_faults.py" in failed["error"], "the error says where it was raised"
+
+
+@pytest.fixture
+def faults_importable(monkeypatch):
+    monkeypatch.syspath_prepend(str(TESTS))  # spawned pool workers inherit sys.path
+
+
+@pytest.mark.parametrize("fault", ["die", "raise"])
+def test_pool_worker_fault_is_retried_or_recorded_and_the_sweep_goes_on(fault, tmp_path, faults_importable):
+    with Store(tmp_path / "f.db") as store:
+        counts = run_sweep(fault_cells(tmp_path, fault), store, backend=PoolBackend(2), progress=False)
+        check_fault(store, tmp_path, fault, counts)
+
+
+@pytest.fixture(scope="module")
+def ray_session():
+    ray = pytest.importorskip("ray", reason="Ray is an optional extra (pip install 'chainenv[ray]')")
+    path = os.pathsep.join([str(TESTS), str(ROOT), os.environ.get("PYTHONPATH", "")])
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": path}})
+    yield ray
+    ray.shutdown()
+
+
+@pytest.mark.parametrize("fault", ["die", "raise"])
+def test_ray_worker_fault_is_retried_or_recorded_and_the_sweep_goes_on(fault, tmp_path, ray_session,
+                                                                       faults_importable):
+    from evaluation.ray_runner import RayBackend
+
+    with Store(tmp_path / "f.db") as store:
+        counts = run_sweep(fault_cells(tmp_path, fault), store, backend=RayBackend(), progress=False)
+        check_fault(store, tmp_path, fault, counts)
+
+
+# --- code versions and damaged files -------------------------------------------------------------------------------
+
+CELLS = make_cells([PolicySpec("random")], [Setup(3, None)], range(2), 2.0, sample_times=(0.0, 2.0))
+
+
+def test_a_database_of_another_code_version_is_refused_by_sweeps_and_reports(tmp_path):
+    db = tmp_path / "r.db"
+    with Store(db) as store:
+        run_sweep(CELLS, store, workers=1, progress=False, version="chainenv-0.0.9/measures-1")
+        with pytest.raises(StoreError, match="code version chainenv-0.0.9/measures-1; this code is chainenv-"):
+            run_sweep(CELLS, store, workers=1, progress=False)
+        assert len(store.trials()) == 2, "the refused sweep wrote nothing"
+        store.add_result(CELLS[0].key("chainenv-0.1.0/measures-1"), _result(store))  # a mixed DB, made by hand
+    with pytest.raises(StoreError, match="from code versions .* would count cells twice"):
+        write_report(db, tmp_path / "report")
+
+
+def _result(store: Store):
+    from evaluation.trial import TrialResult
+
+    row = store.trials()[0]
+    return TrialResult(setup=Setup(3, None), seed=row["seed"], policy_seed=row["policy_seed"], time_limit=2.0,
+                       success=False, completion_time=None, first_path_time=None, path_robots=None,
+                       steps=row["steps"], sim_time=row["sim_time"])
+
+
+DAMAGE_TRIES = 60
+
+
+def test_damaged_database_pages_give_a_store_error_or_nothing_never_a_raw_sqlite_error(tmp_path):
+    source = tmp_path / "good.db"
+    with Store(source) as store:
+        run_sweep(make_cells([PolicySpec("random")], [Setup(3, None)], range(30), 3.0,
+                             sample_times=[0.12 * k for k in range(25)]), store, workers=1, progress=False)
+    with sqlite3.connect(source) as con:
+        con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    good = source.read_bytes()
+    rng = random.Random(6)
+    outcomes = {"StoreError": 0, "undetected": 0}
+    for attempt in range(DAMAGE_TRIES):
+        data = bytearray(good)
+        if attempt % 3 == 0:  # truncation at a random point past the header page
+            data = data[: rng.randrange(100, len(good))]
+        else:  # 256 random bytes somewhere past the header page
+            start = rng.randrange(4096, len(good) - 256)
+            data[start:start + 256] = bytes(rng.randrange(256) for _ in range(256))
+        damaged = tmp_path / f"damaged{attempt}.db"
+        damaged.write_bytes(bytes(data))
+        try:
+            with Store(damaged) as store:
+                store.done_keys(), store.trials(), store.samples()
+                store.add_failure(CELLS[0].key("v"), "probe")
+            outcomes["undetected"] += 1
+        except StoreError as error:
+            assert str(damaged) in str(error)
+            outcomes["StoreError"] += 1
+    print(f"\ndamaged databases: {outcomes}")
+    # SQLite has no checksums: bytes changed inside a row's value go unnoticed (docs/reliability.md)
+    assert outcomes["StoreError"] >= DAMAGE_TRIES // 2, outcomes
+
+
+def test_an_empty_file_becomes_a_new_database_and_a_directory_is_refused(tmp_path):
+    (tmp_path / "empty.db").write_bytes(b"")
+    with Store(tmp_path / "empty.db") as store:
+        assert store.trials() == []
+    with pytest.raises(StoreError, match="is a directory"):
+        Store(tmp_path)
+    with pytest.raises(StoreError, match="cannot be opened"):
+        Store(tmp_path / "no_such_folder" / "r.db")

@@ -1,0 +1,64 @@
+"""Loading learned policies: behaviour-level models act through the primitives; a model for another observation
+layout, a model without its card and a truncated file are refused with clear errors."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3", reason="the training tests need the `train` extra (stable-baselines3)")
+
+from stable_baselines3 import PPO  # noqa: E402
+
+import chainenv  # noqa: E402
+from evaluation import PolicySpec, make_policy  # noqa: E402
+from policies.behaviour_wrapper import BehaviourActions  # noqa: E402
+from policies.learned import LearnedPolicy, ModelCard, attach_card  # noqa: E402
+from training.vec_env import ParallelVecEnv  # noqa: E402
+
+
+def saved_model(path, action_level="wheels", card=True, **fields):
+    """An untrained PPO model for a 2-robot env with `fields`, saved to `path` (with its card unless told)."""
+    def make():
+        env = chainenv.parallel_env(n_robots=2, prey_distance=0.6, **fields)
+        return BehaviourActions(env) if action_level == "behaviours" else env
+
+    venv = ParallelVecEnv(make)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu")
+    if card:
+        attach_card(model, ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], action_level))
+    model.save(path)
+    return path
+
+
+def test_behaviour_level_model_acts_with_wheel_and_led_actions_via_a_policy_spec(tmp_path):
+    path = saved_model(tmp_path / "b.zip", "behaviours")
+    policy = make_policy(PolicySpec("policies.learned.from_file", {"path": str(path)}), seed=0)
+    env = chainenv.parallel_env(n_robots=2, prey_distance=0.6)
+    observations, _ = env.reset(seed=0)
+    policy.reset(env.agents, seed=0)
+    actions = policy.act(observations)
+    assert policy.card.action_level == "behaviours"
+    assert all(a.shape == (6,) and a.dtype == np.float32 for a in actions.values())
+    env.step(actions)
+
+
+def test_a_model_for_another_observation_layout_is_refused_naming_both(tmp_path):
+    path = saved_model(tmp_path / "k2.zip", blobs_per_colour=2)
+    env = chainenv.parallel_env(n_robots=2, prey_distance=0.6)
+    with pytest.raises(ValueError, match=r"blobs_per_colour=2: 51 values.*blobs_per_colour=4: 83 values"):
+        LearnedPolicy.load(path, layout=env.layout)
+    policy = LearnedPolicy.load(path)
+    observations, _ = env.reset(seed=0)
+    policy.reset(env.agents)
+    with pytest.raises(ValueError, match="83 values, the model was trained for layout"):
+        policy.act(observations)
+
+
+def test_a_truncated_file_and_a_model_without_a_card_are_refused(tmp_path):
+    whole = saved_model(tmp_path / "m.zip").read_bytes()
+    (tmp_path / "cut.zip").write_bytes(whole[: len(whole) // 2])
+    with pytest.raises(ValueError, match="truncated or corrupt"):
+        LearnedPolicy.load(tmp_path / "cut.zip")
+    with pytest.raises(FileNotFoundError):
+        LearnedPolicy.load(tmp_path / "missing.zip")
+    with pytest.raises(ValueError, match="no chainenv model card"):
+        LearnedPolicy.load(saved_model(tmp_path / "bare.zip", card=False))
