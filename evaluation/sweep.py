@@ -121,37 +121,56 @@ class SerialBackend:
 
 
 class PoolBackend:
-    """A spawn-started process pool; a pool broken by a dying worker is replaced and its cells reported lost."""
+    """A spawn-started process pool; a pool broken by a dying worker is replaced and its cells reported lost.
+
+    A worker can die between two calls, so `submit` may find the pool broken: it replaces the pool there too, and the
+    cells still in flight on the old pool come back from `wait` as lost (failed with BrokenProcessPool, or
+    cancelled when the old pool was shut down), to be retried.
+    """
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
         self.capacity = 2 * workers
         self._pool = self._new_pool()
+        self._pool_of: dict[Future, ProcessPoolExecutor] = {}
 
     def _new_pool(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
 
+    def _replace_pool(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+
     def submit(self, cell: Cell) -> Future:
-        return self._pool.submit(execute_cell, cell)
+        try:
+            future = self._pool.submit(execute_cell, cell)
+        except BrokenProcessPool:  # a worker died since the last wait
+            self._replace_pool()
+            future = self._pool.submit(execute_cell, cell)
+        self._pool_of[future] = self._pool
+        return future
 
     def wait(self, handles: list[Future]) -> list[tuple[Future, Outcome]]:
         done, _ = wait(handles, return_when=FIRST_COMPLETED)
         outcomes = []
+        current_pool_broken = False
         for future in done:
-            error = future.exception()
+            pool = self._pool_of.pop(future, None)
+            error = BrokenProcessPool("cancelled with its broken pool") if future.cancelled() else future.exception()
             if isinstance(error, BrokenProcessPool):
                 outcomes.append((future, Outcome(None, f"worker process died: {error}", 0.0, code_version(),
                                                  lost=True)))
+                current_pool_broken |= pool is self._pool
             else:
                 outcomes.append((future, future.result() if error is None else
                                  Outcome(None, repr(error), 0.0, code_version())))
-        if any(o.lost for _, o in outcomes):
-            self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = self._new_pool()
+        if current_pool_broken:
+            self._replace_pool()
         return outcomes
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool_of.clear()
 
 
 def run_sweep(cells: list[Cell], store: Store, workers: int | None = None, backend: Backend | None = None,

@@ -8,6 +8,8 @@ Needs the `train` extra (stable-baselines3).
 
 from __future__ import annotations
 
+import dataclasses
+
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -33,6 +35,10 @@ class ModelCard:
     def __post_init__(self) -> None:
         if self.action_level not in ACTION_LEVELS:
             raise ValueError(f"action_level {self.action_level!r} is not one of {ACTION_LEVELS}")
+        for name in ("ir_count", "blobs_per_colour"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"model card {name} = {value!r} must be a positive int")
 
     @property
     def layout(self) -> ObservationLayout:
@@ -108,6 +114,9 @@ def read_card(model: Any, source: str | Path) -> ModelCard:
     if not isinstance(raw, dict):
         raise ValueError(f"{source} has no chainenv model card; before saving a model made outside "
                          "training.train_ppo, call policies.learned.attach_card(model, ModelCard(...))")
+    names = {f.name for f in dataclasses.fields(ModelCard)}
+    if set(raw) != names:
+        raise ValueError(f"{source}: its model card has fields {sorted(raw)}, expected {sorted(names)}")
     card = ModelCard(**raw)
     _check_spaces(model, card)
     return card

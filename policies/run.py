@@ -54,8 +54,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--gif-size", type=int, default=360, help="GIF frame side in pixels")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    if args.time_limit <= 0:
-        parser.error(f"argument --time-limit: {args.time_limit} must be > 0")
+    if not 0 < args.time_limit < math.inf:
+        parser.error(f"argument --time-limit: {args.time_limit} must be a positive finite number of seconds")
+    for name in ("seed", "policy_seed"):
+        value = getattr(args, name)
+        if value is not None and value < 0:
+            parser.error(f"argument --{name.replace('_', '-')}: {value} must be >= 0")
     if args.gif_every <= 0:
         parser.error(f"argument --gif-every: {args.gif_every} must be > 0")
     return args

@@ -36,12 +36,9 @@ def assert_clear_error(result: subprocess.CompletedProcess, *words: str) -> None
     (["--distance", "9"], ["prey_distance", "does not fit"]),
     (["--distance", "inf"], ["prey_distance", "finite"]),
     (["--time-limit", "0"], ["argument --time-limit"]),
-    pytest.param(["--time-limit", "inf"], ["--time-limit"], marks=pytest.mark.xfail(
-        strict=True, reason="policies/run.py: math.ceil(inf) raises OverflowError (policies/ is not ours)")),
-    pytest.param(["--time-limit", "nan"], ["--time-limit"], marks=pytest.mark.xfail(
-        strict=True, reason="policies/run.py: 'cannot convert float NaN to integer' does not name the argument")),
-    pytest.param(["--seed", "-1"], ["--seed"], marks=pytest.mark.xfail(
-        strict=True, reason="policies/run.py: a negative seed raises from env.reset / numpy (traceback)")),
+    (["--time-limit", "inf"], ["--time-limit"]),
+    (["--time-limit", "nan"], ["--time-limit"]),
+    (["--seed", "-1"], ["--seed"]),
 ])
 def test_main_job_refuses_bad_arguments_by_name(argv, words, tmp_path):
     result = run(["-m", "policies.run", *RUN_OK, "--png", str(tmp_path / "x.png"), *argv], tmp_path)

@@ -43,18 +43,43 @@ def count_ok(db: Path) -> int:
         return 0
 
 
-def kill_tree(process: subprocess.Popen) -> int:
-    """SIGKILL a process, its group and every descendant (Ray's raylet, GCS and workers); returns how many."""
-    import psutil
-
-    victims = [psutil.Process(process.pid)] + psutil.Process(process.pid).children(recursive=True)
-    for victim in victims:
+def descendants(pid: int) -> list[int]:
+    """Every live descendant of `pid`, from /proc (Linux; no psutil needed)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            victim.send_signal(signal.SIGKILL)
-        except psutil.NoSuchProcess:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, queue = [], [pid]
+    while queue:
+        for child in children.get(queue.pop(), []):
+            found.append(child)
+            queue.append(child)
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def kill_tree(process: subprocess.Popen) -> int:
+    """SIGKILL a process and every descendant (Ray's raylet, GCS and workers), by pid; returns how many."""
+    victims = [process.pid, *descendants(process.pid)]
+    for pid in victims:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
             pass
     process.wait()
-    psutil.wait_procs(victims, timeout=20)
+    deadline = time.monotonic() + 20
+    while any(alive(pid) for pid in victims[1:]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(pid) for pid in victims[1:]), "a killed process survived"
     return len(victims)
 
 
@@ -118,6 +143,27 @@ def test_pool_worker_fault_is_retried_or_recorded_and_the_sweep_goes_on(fault, t
     with Store(tmp_path / "f.db") as store:
         counts = run_sweep(fault_cells(tmp_path, fault), store, backend=PoolBackend(2), progress=False)
         check_fault(store, tmp_path, fault, counts)
+
+
+def test_pool_broken_between_two_calls_still_takes_cells(tmp_path, faults_importable):
+    """The race that once ended a sweep with BrokenProcessPool: a worker dies, then a cell is submitted before
+    `wait` has seen the death. The new cell must run; the dead one must come back lost (to be retried)."""
+    from concurrent.futures import wait as wait_futures
+
+    die = fault_cells(tmp_path, "die")[2]
+    healthy = fault_cells(tmp_path, "raise")[0]
+    backend = PoolBackend(1)
+    try:
+        dying = backend.submit(die)
+        wait_futures([dying], timeout=120)  # the pool is broken now, and the backend has not been told
+        assert dying.done()
+        fresh = backend.submit(healthy)
+        outcomes = {}
+        while len(outcomes) < 2:
+            outcomes.update(backend.wait([h for h in (dying, fresh) if h not in outcomes]))
+    finally:
+        backend.close()
+    assert outcomes[dying].lost and outcomes[fresh].error is None and outcomes[fresh].result.steps == 25
 
 
 @pytest.fixture(scope="module")
