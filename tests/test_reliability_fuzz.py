@@ -34,7 +34,7 @@ def valid_configs(draw) -> ChainEnvConfig:
         prey_distance=draw(st.none() | st.floats(0.25, 3.35)),
         ir_noise=draw(st.floats(0.0, 0.5)),
         ir_range=draw(st.floats(0.01, 0.5)),
-        camera_distance_noise=draw(st.floats(0.0, 0.05)),  # 10 x the paper's; see the xfail below for more
+        camera_distance_noise=draw(st.floats(0.0, 0.05)),  # 10 x the paper's; larger: see the test below
         camera_bearing_noise=draw(st.floats(0.0, math.pi)),
         red_range_min=red_min, red_range_max=red_min + draw(st.floats(0.0, 1.0)),
         led_range_min=led_min, led_range_max=led_min + draw(st.floats(0.0, 1.0)),
@@ -121,9 +121,6 @@ def test_valid_config_gives_identical_episodes_from_one_seed(config, seed):
     assert np.array_equal(a, b) and np.array_equal(pa, pb)
 
 
-@pytest.mark.xfail(strict=True, reason="sensors.observation_bounds: a blob distance's high bound is the largest range "
-                   "+ one coarse bin, but noise larger than half a bin (0.075 m) can push the binned distance past "
-                   "it (0.675 > 0.65 here); chainenv/sensors.py is not ours to change, see docs/reliability.md")
 def test_large_distance_noise_keeps_observations_inside_their_space():
     config = make_config(n_robots=3, prey_distance=None, ir_noise=0.0, red_range_min=0.5, red_range_max=0.5,
                          led_range_min=0.5, led_range_max=0.5, blobs_per_colour=1, camera_distance_noise=0.125,
