@@ -158,17 +158,14 @@ class ChainController:
         # A member whose neighbours lie within FOLDED of each other is folded back on its chain; in a loop of
         # members (no tail, so nobody ever leaves) one always is. It leaves for search (docs/model.md).
         own = next_led(self.follow)
-        folded = (chain & ~lost_previous & self._has_successor(p)
+        successor = schemas.has_successor(p, self.follow)
+        folded = (chain & ~lost_previous & successor
                   & (np.sum(p.toward(self.follow) * p.toward(next_led(own)), axis=1) > np.cos(FOLDED)))
         self._become(folded, SEARCH)
-        at_tail = chain & ~lost_previous & ~folded & ~self._has_successor(p)
+        at_tail = chain & ~lost_previous & ~folded & ~successor
         leave = at_tail & (leave_draw < self.p_chain_to_explore)
         self._become(leave, EXPLORE)
         self.homeward[leave] = True
-
-    def _has_successor(self, p: Perception) -> np.ndarray:
-        """(n,) a member of the colour after one's own is in view within successor distance (not a tail)."""
-        return p.distance_to(next_led(next_led(self.follow))) < schemas.SUCCESSOR_DISTANCE
 
     def _become(self, mask: np.ndarray, behaviour: int) -> None:
         self.behaviour[mask] = behaviour

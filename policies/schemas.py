@@ -100,13 +100,18 @@ def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int], turn_st
     return np.where(turning[:, None], turn_on_spot(turn_sign), go_straight(p.n))
 
 
+def has_successor(p: Perception, follow: np.ndarray) -> np.ndarray:
+    """(n,) a member behind `follow` sees one of the colour after its own within SUCCESSOR_DISTANCE (no tail)."""
+    return p.distance_to(next_led(next_led(follow))) < SUCCESSOR_DISTANCE
+
+
 def hold_chain(p: Perception, follow: np.ndarray) -> np.ndarray:
     """A member behind a robot showing `follow`: chain spacing to it, alignment with a successor (Fig. 3b), and a
     tail that sees the prey leans towards it."""
     to_previous = p.toward(follow)
     vectors = keep_distance(to_previous, p.distance_to(follow))
     successor = next_led(next_led(follow))
-    has_next = p.distance_to(successor) < SUCCESSOR_DISTANCE
+    has_next = has_successor(p, follow)
     vectors += np.where(has_next[:, None], align(to_previous, p.toward(successor)), 0.0)
     leaning = ~has_next & p.seen[:, RED]
     return vectors + np.where(leaning[:, None], approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)
