@@ -89,7 +89,7 @@ class BehaviourExecutor:
         in view."""
         lost = (self.follow == Led.OFF) | ~p.sees(self.follow)  # LED 0 is no colour (camera colour 0 is red)
         pick = lost | ((choices == Primitive.HOLD) & (self.previous != Primitive.HOLD))
-        self.follow[pick] = p.nearest_chain_led()[pick]
+        self.follow[pick] = p.nearest_chain_led[pick]
         tracked = (self.follow != Led.OFF) & p.sees(self.follow)
         reached = tracked & (p.distance_to(self.follow) < REACHED)
         for primitive, step in ((Primitive.OUTWARD, next_led), (Primitive.HOMEWARD, previous_led)):

@@ -114,13 +114,13 @@ class ChainController:
         self._chain_transitions(p, was == CHAIN, was == FINISHED, leave_draw)
 
     def _search_transitions(self, p: Perception, search: np.ndarray) -> None:
-        start = search & p.sees_chain()  # the nest counts as a chain member; the prey is ignored
+        start = search & p.sees_chain  # the nest counts as a chain member; the prey is ignored
         self._become(start, EXPLORE)
-        self.follow[start] = p.nearest_chain_led()[start]
+        self.follow[start] = p.nearest_chain_led[start]
         self.homeward[start] = False
 
     def _explore_transitions(self, p: Perception, explore: np.ndarray, join_draw: np.ndarray) -> None:
-        lost = explore & ~p.sees_chain()
+        lost = explore & ~p.sees_chain
         self._become(lost, SEARCH)
         explore = explore & ~lost
         prey_seen = p.seen[:, RED]
@@ -133,7 +133,7 @@ class ChainController:
         self._become(join_at_prey, CHAIN)
         explore = explore & ~finish & ~join_at_prey
         reacquire = explore & ~p.sees(self.follow)
-        self.follow[reacquire] = p.nearest_chain_led()[reacquire]
+        self.follow[reacquire] = p.nearest_chain_led[reacquire]
         outward = explore & ~self.homeward
         ahead = next_led(self.follow)
         reached = p.distance_to(self.follow) < REACHED  # passing the followed member: go on to the next

@@ -24,29 +24,27 @@ class Perception:
     distance: np.ndarray  # (n, 4) measured centre distance to the nearest blob (coarse beyond 0.30 m)
     chain_count: np.ndarray  # (n,) blue, green and yellow blobs in view (chain members and the nest)
     rows: np.ndarray  # (n,) 0 .. n-1, to pick one colour per robot
+    sees_chain: np.ndarray  # (n,) bool: a blue, green or yellow blob (chain member or nest) is in view
+    nearest_chain_led: np.ndarray  # (n,) LED value (1..3) of the nearest chain-coloured blob in view, 0 if none
 
     @classmethod
     def from_observations(cls, obs: np.ndarray, layout: ObservationLayout) -> Perception:
-        blobs = [layout.blob_view(obs, colour) for colour in CAMERA_COLOURS]  # each (n, K, 4)
-        nearest = np.stack([b[:, 0, :] for b in blobs], axis=1)
-        chain_count = sum(np.count_nonzero(b[..., BLOB_VALID] > 0.5, axis=1) for b in blobs[1:])
+        # the colours' blob records lie one after the other in CAMERA_COLOURS order: view them as (n, 4, K, 4)
+        first, last = layout.blobs(CAMERA_COLOURS[0]), layout.blobs(CAMERA_COLOURS[-1])
+        blobs = obs[:, first.start:last.stop].reshape(len(obs), len(CAMERA_COLOURS), layout.blobs_per_colour, -1)
+        nearest = blobs[:, :, 0, :]  # (n, 4, 4)
+        chain_count = np.count_nonzero(blobs[:, 1:, :, BLOB_VALID] > 0.5, axis=(1, 2))
+        seen = nearest[..., BLOB_VALID] > 0.5
+        distance = nearest[..., BLOB_DISTANCE].astype(np.float64)
+        sees_chain = seen[:, 1:].any(axis=1)
+        nearest_chain = np.argmin(np.where(seen[:, 1:], distance[:, 1:], np.inf), axis=1) + 1
         return cls(ir=obs[:, layout.ir].astype(np.float64), chain_count=chain_count, rows=np.arange(len(obs)),
-                   seen=nearest[..., BLOB_VALID] > 0.5,
-                   direction=nearest[..., [BLOB_COS, BLOB_SIN]].astype(np.float64),
-                   distance=nearest[..., BLOB_DISTANCE].astype(np.float64))
+                   seen=seen, direction=nearest[..., [BLOB_COS, BLOB_SIN]].astype(np.float64), distance=distance,
+                   sees_chain=sees_chain, nearest_chain_led=np.where(sees_chain, nearest_chain, 0))
 
     @property
     def n(self) -> int:
         return len(self.rows)
-
-    def sees_chain(self) -> np.ndarray:
-        """(n,) bool: any blue, green or yellow blob (chain member or nest) is in view."""
-        return self.seen[:, 1:].any(axis=1)
-
-    def nearest_chain_led(self) -> np.ndarray:
-        """(n,) LED value (1..3) of the nearest chain-coloured blob in view; 0 where none is."""
-        distance = np.where(self.seen[:, 1:], self.distance[:, 1:], np.inf)
-        return np.where(self.sees_chain(), np.argmin(distance, axis=1) + 1, 0)
 
     def sees(self, colour: np.ndarray) -> np.ndarray:
         """(n,) bool: robot i sees a blob of camera colour colour[i]."""

@@ -22,6 +22,8 @@ OBSTACLE_IR = 0.2  # a front reading above this makes a searcher turn on the spo
 SEARCH_TURN_STEPS = (3, 15)  # range of the number of control steps a searcher turns
 SUCCESSOR_DISTANCE = 0.40  # a next-colour member nearer than this (measured) is one's successor in the chain
 TAIL_PREY_PULL = 0.5  # weight of the pull towards the prey for a chain tail that sees it (below the spacing pull)
+_SIGNS = np.array([-1.0, 1.0])
+_AHEAD = np.array([1.0, 0.0])
 MAX_TURN = 1.0  # wheel-speed difference (fraction of max speed) at a heading error of TURN_SATURATION
 TURN_SATURATION = 1.0  # radians
 
@@ -32,13 +34,15 @@ def collision_avoidance(perception: Perception, ir_directions: np.ndarray) -> np
 
 
 def go_straight(n: int) -> np.ndarray:
-    """Straight ahead at full speed (the search random walk between turns)."""
-    return np.tile([1.0, 0.0], (n, 1))
+    """Straight ahead at full speed (the search random walk between turns); a read-only (n, 2) view."""
+    return np.broadcast_to(_AHEAD, (n, 2))
 
 
 def turn_on_spot(sign: np.ndarray) -> np.ndarray:
     """Pure rotation to the left (sign +1) or right (-1): a sideways vector with no forward part."""
-    return np.stack([np.zeros_like(sign, dtype=float), sign.astype(float)], axis=1)
+    vectors = np.zeros((len(sign), 2))
+    vectors[:, 1] = sign
+    return vectors
 
 
 def approach(direction: np.ndarray, gain: float = 1.0) -> np.ndarray:
@@ -91,7 +95,7 @@ def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int], turn_st
     """Random walk of the `walking` robots: straight ahead; on an obstacle in front, turn on the spot for a random
     while (updates `turn_steps` and `turn_sign` in place)."""
     starts = rng.integers(*SEARCH_TURN_STEPS, size=p.n)
-    signs = rng.choice([-1.0, 1.0], size=p.n)
+    signs = _SIGNS[rng.integers(0, 2, size=p.n)]  # the draws of rng.choice([-1.0, 1.0]), without its overhead
     blocked = walking & (turn_steps == 0) & (p.ir[:, front_ir].max(axis=1) > OBSTACLE_IR)
     turn_steps[blocked] = starts[blocked]
     turn_sign[blocked] = signs[blocked]
