@@ -69,7 +69,6 @@ class ChainEnv(ParallelEnv, EzPickle):
         self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
         self.agents: list[str] = []
         low, high = observation_bounds(self.config)
-        self._observation_high = high  # (size,) blob distances beyond it are reported as it (the camera's limit)
         self._observation_spaces = {a: Box(low, high, dtype=np.float32) for a in self.possible_agents}
         self._action_spaces = {a: Box(-1.0, 1.0, (ACTION_LAYOUT.size,), dtype=np.float32)
                                for a in self.possible_agents}
@@ -227,7 +226,6 @@ class ChainEnv(ParallelEnv, EzPickle):
 
     def _observations(self, state: WorldState) -> dict[str, np.ndarray]:
         obs = observe(state, self._noise_rng)  # (n, size)
-        np.minimum(obs, self._observation_high, out=obs)  # only strong distance noise ever reaches the limit
         return dict(zip(self.possible_agents, obs))  # row views of one array, as before
 
     def _infos(self, state: WorldState) -> dict[str, dict]:

@@ -182,7 +182,7 @@ def observe(state: WorldState, rng: np.random.Generator) -> np.ndarray:
     kernels.assemble_observation(ir_clean, state.headings, state.leds, counts, atan, emitter, selected[2], normals,
                                  c.ir_noise, c.camera_bearing_noise, c.camera_distance_noise,
                                  c.camera_precise_distance, c.camera_coarse_bin, obs)
-    return obs
+    return _within_reporting_limit(obs, c)
 
 
 def observe_reference(state: WorldState, rng: np.random.Generator) -> np.ndarray:
@@ -193,7 +193,20 @@ def observe_reference(state: WorldState, rng: np.random.Generator) -> np.ndarray
     for colour in CAMERA_COLOURS:
         obs[:, layout.blobs(colour)] = camera_blobs(state, colour, rng).reshape(state.n_robots, -1)
     obs[np.arange(state.n_robots), layout.own_led.start + state.leds] = 1.0
-    return obs
+    return _within_reporting_limit(obs, state.config)
+
+
+def _within_reporting_limit(obs: np.ndarray, config: ChainEnvConfig) -> np.ndarray:
+    """The camera reports no distance beyond its limit (the largest range + one coarse bin, the top of the
+    observation bounds); only distance noise far above the paper's ever reaches it. Clips `obs` in place."""
+    return np.minimum(obs, _observation_high(config), out=obs)
+
+
+@lru_cache(maxsize=16)
+def _observation_high(config: ChainEnvConfig) -> np.ndarray:
+    high = observation_bounds(config)[1]
+    high.flags.writeable = False  # shared by every call for this config
+    return high
 
 
 def observation_bounds(config: ChainEnvConfig) -> tuple[np.ndarray, np.ndarray]:
