@@ -19,6 +19,11 @@ def observations(state, seed=0):
     return {f"robot_{i}": obs[i] for i in range(state.n_robots)}
 
 
+def robot_0_sees(state):
+    """The observation of robot 0 alone: a one-robot controller acting in a scene of other, passive robots."""
+    return {"robot_0": observations(state)["robot_0"]}
+
+
 def controller(n, p_join=0.0, p_leave=0.0):
     c = ChainController(p_join, p_leave, seed=0)
     c.reset([f"robot_{i}" for i in range(n)], seed=0)
@@ -50,7 +55,7 @@ def test_explorer_joins_behind_a_yellow_tail_with_blue():
     c = controller(1, p_join=1.0)
     # robot 0 next to a yellow tail member far from the nest: it sees only that member
     state = placed_state([[1.3, 0.0], [1.0, 0.0]], leds=[Led.OFF, Led.YELLOW], **NO_NOISE)
-    obs = {"robot_0": observations(state)["robot_0"]}
+    obs = robot_0_sees(state)
     c.act(obs)
     actions = c.act(obs)
     assert c.behaviours[0] == Behaviour.CHAIN and led_of(actions["robot_0"]) == Led.BLUE
@@ -59,7 +64,7 @@ def test_explorer_joins_behind_a_yellow_tail_with_blue():
 def test_explorer_seeing_two_members_is_not_at_a_tail():
     c = controller(1, p_join=1.0)
     state = placed_state([[0.3, 0.0], [0.3, 0.3]], leds=[Led.OFF, Led.GREEN], **NO_NOISE)
-    obs = {"robot_0": observations(state)["robot_0"]}
+    obs = robot_0_sees(state)
     for _ in range(5):
         c.act(obs)
     assert c.behaviours[0] == Behaviour.EXPLORE
@@ -84,7 +89,7 @@ def test_member_with_a_successor_is_not_a_tail_and_stays():
     c.act(observations(alone))
     with_successor = placed_state([[0.3, 0.0], [0.6, 0.0]], leds=[Led.GREEN, Led.YELLOW], **NO_NOISE)
     for _ in range(10):
-        c.act({"robot_0": observations(with_successor)["robot_0"]})
+        c.act(robot_0_sees(with_successor))
     assert c.behaviours[0] == Behaviour.CHAIN
 
 
@@ -92,12 +97,12 @@ def test_member_whose_previous_neighbour_is_removed_searches_again():
     c = controller(1, p_join=1.0)
     # robot 0 joins behind a green member (it sees the green robot and not the nest)
     scene = placed_state([[0.9, 0.0], [0.6, 0.0]], leds=[Led.OFF, Led.GREEN], **NO_NOISE)
-    obs = {"robot_0": observations(scene)["robot_0"]}
+    obs = robot_0_sees(scene)
     c.act(obs)
     actions = c.act(obs)
     assert c.behaviours[0] == Behaviour.CHAIN and led_of(actions["robot_0"]) == Led.YELLOW
     gone = placed_state([[0.9, 0.0], [-2.0, -2.0]], leds=[Led.YELLOW, Led.OFF], **NO_NOISE)
-    c.act({"robot_0": observations(gone)["robot_0"]})
+    c.act(robot_0_sees(gone))
     assert c.behaviours[0] == Behaviour.SEARCH
 
 
