@@ -12,9 +12,9 @@ from enum import IntEnum
 
 import numpy as np
 
-from chainenv.layout import Led, ObservationLayout, make_actions, next_led
+from chainenv.layout import ACTION_LAYOUT, Led, ObservationLayout, make_actions, next_led
 from policies.perception import RED, Perception
-from policies import schemas
+from policies import controller_kernels, schemas
 
 PREY_FINISH_DISTANCE = 0.30  # explore -> finished when the prey is seen closer than this (paper 4)
 FINISHED_HOLD = 0.26  # a finished robot closes in on the prey until its centre is this near
@@ -36,16 +36,24 @@ class Behaviour(IntEnum):
 SEARCH, EXPLORE, CHAIN, FINISHED = (int(b) for b in Behaviour)  # plain ints: enum lookups are slow in the hot path
 
 
+_NO_TURN_STARTS = np.zeros(0, dtype=np.int64)  # the search walk's draws when nobody searches (not read)
+_NO_TURN_SIGNS = np.zeros(0)
+
+
 def previous_led(led: np.ndarray) -> np.ndarray:
     """LED of the chain position before `led` (towards the nest): yellow -> green -> blue -> yellow."""
     return (led - 2) % 3 + 1
 
 
 class ChainController:
-    """Reference policy: `reset(agents, seed)`, then `act(observations) -> actions` for all robots at once."""
+    """Reference policy: `reset(agents, seed)`, then `act(observations) -> actions` for all robots at once.
+
+    `act` runs the numba kernels of `policies.controller_kernels`; with `use_kernels=False` it runs the numpy
+    reference below (`transition`, `motion`), which the kernels reproduce (`tests/test_controller_kernels.py`).
+    """
 
     def __init__(self, p_explore_to_chain: float = 0.125, p_chain_to_explore: float = 0.004,
-                 seed: int | None = None, layout: ObservationLayout | None = None) -> None:
+                 seed: int | None = None, layout: ObservationLayout | None = None, use_kernels: bool = True) -> None:
         for name, p in (("p_explore_to_chain", p_explore_to_chain), ("p_chain_to_explore", p_chain_to_explore)):
             if not isinstance(p, (int, float)) or isinstance(p, bool) or not 0.0 <= p <= 1.0:
                 raise ValueError(f"{name} = {p!r} must be a probability in [0, 1]")
@@ -55,7 +63,10 @@ class ChainController:
         angles = 2 * np.pi * np.arange(self.layout.ir_count) / self.layout.ir_count
         self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
         self._front_ir = [i % self.layout.ir_count for i in FRONT_IR]
+        self._front_ir_array = np.array(self._front_ir, dtype=np.int64)
         self._seed = seed
+        self.use_kernels = use_kernels
+        self._kernel_constants = self._constants()
         self.agents: list[str] = []
 
     @property
@@ -81,11 +92,39 @@ class ChainController:
 
     def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         obs = self._stack(observations)
-        perception = Perception.from_observations(obs, self.layout)
-        self.transition(perception)
-        wheels = schemas.to_wheels(self.motion(perception))
-        actions = make_actions(wheels, self.leds())
+        if self.use_kernels:
+            actions = self._kernel_act(obs)
+        else:
+            perception = Perception.from_observations(obs, self.layout)
+            self.transition(perception)
+            actions = make_actions(schemas.to_wheels(self.motion(perception)), self.leds())
         return {agent: actions[i] for i, agent in enumerate(self.agents)}
+
+    def _kernel_act(self, obs: np.ndarray) -> np.ndarray:
+        """One step in the numba kernels, with the random draws of the numpy reference in its order."""
+        n, ir_count, k, constants = len(obs), self.layout.ir_count, self.layout.blobs_per_colour, self._kernel_constants
+        join_draw = self._rng.random(n)
+        leave_draw = self._rng.random(n)
+        any_search = controller_kernels.transition(obs, ir_count, k, self.behaviour, self.follow, self.homeward,
+                                                   join_draw, leave_draw, constants)
+        starts, signs = schemas.search_turn_draws(self._rng, n) if any_search else (_NO_TURN_STARTS, _NO_TURN_SIGNS)
+        actions = np.empty((n, ACTION_LAYOUT.size), dtype=np.float32)
+        controller_kernels.act(obs, ir_count, k, self.behaviour, self.follow, self.circle_sign, self.turn_steps,
+                               self.turn_sign, starts, signs, self._front_ir_array, self._ir_directions, constants,
+                               actions)
+        return actions
+
+    def _constants(self) -> np.ndarray:
+        """The constants the kernels read, in `controller_kernels.CONSTANT_NAMES` order."""
+        values = {"p_explore_to_chain": self.p_explore_to_chain, "p_chain_to_explore": self.p_chain_to_explore,
+                  "prey_finish_distance": PREY_FINISH_DISTANCE, "finished_hold": FINISHED_HOLD, "reached": REACHED,
+                  "nest_arrival": NEST_ARRIVAL, "cos_folded": np.cos(FOLDED), "chain_spacing": schemas.CHAIN_SPACING,
+                  "spacing_deadband": schemas.SPACING_DEADBAND, "cos_align_below": np.cos(schemas.ALIGN_BELOW),
+                  "avoid_gain": schemas.AVOID_GAIN, "align_gain": schemas.ALIGN_GAIN, "stop_below": schemas.STOP_BELOW,
+                  "obstacle_ir": schemas.OBSTACLE_IR, "successor_distance": schemas.SUCCESSOR_DISTANCE,
+                  "tail_prey_pull": schemas.TAIL_PREY_PULL, "max_turn": schemas.MAX_TURN,
+                  "turn_saturation": schemas.TURN_SATURATION}
+        return np.array([values[name] for name in controller_kernels.CONSTANT_NAMES], dtype=np.float64)
 
     def _stack(self, observations: dict[str, np.ndarray]) -> np.ndarray:
         if not self.agents:

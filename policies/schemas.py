@@ -90,12 +90,17 @@ def to_wheels(vectors: np.ndarray) -> np.ndarray:
     return np.where((length < STOP_BELOW)[:, None], 0.0, wheels)
 
 
+def search_turn_draws(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The search walk's draws for one step: (n,) turn lengths in control steps and (n,) turn signs."""
+    starts = rng.integers(*SEARCH_TURN_STEPS, size=n)
+    return starts, _SIGNS[rng.integers(0, 2, size=n)]  # the draws of rng.choice([-1.0, 1.0]), without its overhead
+
+
 def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int], turn_steps: np.ndarray,
                 turn_sign: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Random walk of the `walking` robots: straight ahead; on an obstacle in front, turn on the spot for a random
     while (updates `turn_steps` and `turn_sign` in place)."""
-    starts = rng.integers(*SEARCH_TURN_STEPS, size=p.n)
-    signs = _SIGNS[rng.integers(0, 2, size=p.n)]  # the draws of rng.choice([-1.0, 1.0]), without its overhead
+    starts, signs = search_turn_draws(rng, p.n)
     blocked = walking & (turn_steps == 0) & (p.ir[:, front_ir].max(axis=1) > OBSTACLE_IR)
     turn_steps[blocked] = starts[blocked]
     turn_sign[blocked] = signs[blocked]

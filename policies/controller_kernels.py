@@ -1,0 +1,298 @@
+"""numba kernels for the reference controller's step: Fig. 4's transitions, then the motor schemas, wheel speeds and
+the LED, for every robot in one pass over its observation row.
+
+They compute what `ChainController`'s numpy reference (`transition`, `motion`, `schemas.to_wheels`) computes,
+operation for operation (no fastmath, so no reordering and no FMAs), reading the observation the way
+`Perception.from_observations` does. Random draws stay in numpy, in the reference's order, and are passed in, so
+both paths see the same numbers. Two results can differ in the last bit of a float64: `np.arctan2` is SVML on
+AVX-512 machines where the kernel calls libm, and the IR sum of collision avoidance is a BLAS matmul in numpy. The
+actions are float32, so such a difference almost never reaches them; `tests/test_controller_kernels.py` runs both
+paths side by side on whole episodes and requires identical actions and states.
+
+The constants come in as one float64 array in `CONSTANT_NAMES` order (numba's cache would not see a change to
+constants imported from other modules).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from chainenv import layout as _layout
+
+_jit = numba.njit(cache=True, nogil=True)
+
+SEARCH, EXPLORE, CHAIN, FINISHED = 0, 1, 2, 3  # `controller.Behaviour`
+RED, BLUE, YELLOW = 0, 1, 3  # camera colours; blue, green, yellow are also their LED values (OFF = 0)
+BLOB_FIELDS = 4  # per blob record: cos, sin, distance, valid
+N_COLOURS = 4
+N_LEDS = 4
+if (_layout.CAMERA_COLOURS != ("red", "blue", "green", "yellow") or _layout.BLOB_FIELDS != BLOB_FIELDS
+        or (_layout.BLOB_COS, _layout.BLOB_SIN, _layout.BLOB_DISTANCE, _layout.BLOB_VALID) != (0, 1, 2, 3)
+        or len(_layout.Led) != N_LEDS or (_layout.ACTION_LAYOUT.wheels, _layout.ACTION_LAYOUT.led_scores)
+        != (slice(0, 2), slice(2, 6))):
+    raise ImportError("policies.controller_kernels is out of step with chainenv.layout; update its constants")
+
+CONSTANT_NAMES = ("p_explore_to_chain", "p_chain_to_explore", "prey_finish_distance", "finished_hold", "reached",
+                  "nest_arrival", "cos_folded", "chain_spacing", "spacing_deadband", "cos_align_below",
+                  "avoid_gain", "align_gain", "stop_below", "obstacle_ir", "successor_distance", "tail_prey_pull",
+                  "max_turn", "turn_saturation")
+
+
+@_jit
+def _next_led(led: int) -> int:
+    return led % 3 + 1
+
+
+@_jit
+def _previous_led(led: int) -> int:
+    return (led - 2) % 3 + 1
+
+
+@_jit
+def _nearest(obs: np.ndarray, i: int, ir_count: int, k: int, colour: int, field: int) -> float:
+    """Field of robot i's nearest blob of `colour`, as float64."""
+    return np.float64(obs[i, ir_count + colour * k * BLOB_FIELDS + field])
+
+
+@_jit
+def _sees(obs: np.ndarray, i: int, ir_count: int, k: int, colour: int) -> bool:
+    return _nearest(obs, i, ir_count, k, colour, 3) > 0.5
+
+
+@_jit
+def _distance_to(obs: np.ndarray, i: int, ir_count: int, k: int, colour: int) -> float:
+    """Measured distance to the nearest blob of `colour`; inf when none is in view (`Perception.distance_to`)."""
+    if _sees(obs, i, ir_count, k, colour):
+        return _nearest(obs, i, ir_count, k, colour, 2)
+    return np.inf
+
+
+@_jit
+def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
+               homeward: np.ndarray, join_draw: np.ndarray, leave_draw: np.ndarray, c: np.ndarray) -> bool:
+    """Fig. 4's transitions of every robot (`ChainController.transition`), in place on behaviour, follow and
+    homeward. Returns whether any robot now searches (the reference then draws the search walk's numbers)."""
+    p_join, p_leave, prey_finish, reached_below, nest_arrival, cos_folded, chain_spacing = (
+        c[0], c[1], c[2], c[4], c[5], c[6], c[7])
+    successor_distance = c[14]
+    any_search = False
+    for i in range(obs.shape[0]):
+        sees_chain = False
+        nearest_chain = 0
+        best = np.inf
+        for colour in range(1, N_COLOURS):
+            if _sees(obs, i, ir_count, k, colour):
+                sees_chain = True
+                d = _nearest(obs, i, ir_count, k, colour, 2)
+                if d < best:
+                    best = d
+                    nearest_chain = colour
+        was = behaviour[i]
+        if was == SEARCH:
+            if sees_chain:
+                behaviour[i] = EXPLORE
+                follow[i] = nearest_chain
+                homeward[i] = False
+        elif was == EXPLORE:
+            if not sees_chain:
+                behaviour[i] = SEARCH
+            else:
+                _explore_transition(obs, i, ir_count, k, behaviour, follow, homeward, nearest_chain, join_draw[i],
+                                    p_join, prey_finish, reached_below, nest_arrival, chain_spacing)
+        else:  # CHAIN or FINISHED
+            f = follow[i]
+            if not _sees(obs, i, ir_count, k, f):
+                behaviour[i] = SEARCH
+            elif was == CHAIN:
+                successor_colour = _next_led(_next_led(f))
+                successor = _distance_to(obs, i, ir_count, k, successor_colour) < successor_distance
+                dot = (_nearest(obs, i, ir_count, k, f, 0) * _nearest(obs, i, ir_count, k, successor_colour, 0)
+                       + _nearest(obs, i, ir_count, k, f, 1) * _nearest(obs, i, ir_count, k, successor_colour, 1))
+                if successor and dot > cos_folded:
+                    behaviour[i] = SEARCH
+                elif not successor and leave_draw[i] < p_leave:
+                    behaviour[i] = EXPLORE
+                    homeward[i] = True
+        any_search = any_search or behaviour[i] == SEARCH
+    return any_search
+
+
+@_jit
+def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
+                        homeward: np.ndarray, nearest_chain: int, join_draw: float, p_join: float,
+                        prey_finish: float, reached_below: float, nest_arrival: float, chain_spacing: float) -> None:
+    """One explorer that sees a chain colour: finish, join at the prey, go on along the chain, join at the tail,
+    or arrive at the nest (`ChainController._explore_transitions`)."""
+    if _sees(obs, i, ir_count, k, RED):
+        if _nearest(obs, i, ir_count, k, RED, 2) < prey_finish:
+            behaviour[i] = FINISHED
+            return
+        if _sees(obs, i, ir_count, k, follow[i]) and _nearest(obs, i, ir_count, k, follow[i], 2) > chain_spacing:
+            behaviour[i] = CHAIN
+            return
+    if not _sees(obs, i, ir_count, k, follow[i]):
+        follow[i] = nearest_chain
+    f = follow[i]
+    sees_followed = _sees(obs, i, ir_count, k, f)
+    reached = _distance_to(obs, i, ir_count, k, f) < reached_below
+    if not homeward[i]:
+        ahead = _next_led(f)
+        if (reached or not sees_followed) and _sees(obs, i, ir_count, k, ahead):
+            follow[i] = ahead
+        elif sees_followed and _chain_count(obs, i, ir_count, k) == 1 and join_draw < p_join:
+            behaviour[i] = CHAIN
+    else:
+        behind = _previous_led(f)
+        if (reached or not sees_followed) and _sees(obs, i, ir_count, k, behind):
+            follow[i] = behind
+        elif (f == BLUE and _distance_to(obs, i, ir_count, k, f) < nest_arrival
+              and not _sees(obs, i, ir_count, k, YELLOW)):
+            homeward[i] = False
+
+
+@_jit
+def _chain_count(obs: np.ndarray, i: int, ir_count: int, k: int) -> int:
+    """Blue, green and yellow blobs in view, over all K records (`Perception.chain_count`)."""
+    count = 0
+    for colour in range(1, N_COLOURS):
+        for b in range(k):
+            if obs[i, ir_count + (colour * k + b) * BLOB_FIELDS + 3] > 0.5:
+                count += 1
+    return count
+
+
+@_jit
+def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
+        circle_sign: np.ndarray, turn_steps: np.ndarray, turn_sign: np.ndarray, turn_starts: np.ndarray,
+        turn_signs: np.ndarray, front_ir: np.ndarray, ir_directions: np.ndarray, c: np.ndarray,
+        actions: np.ndarray) -> None:
+    """The behaviours' motion (`ChainController.motion`), wheel speeds (`schemas.to_wheels`) and LEDs
+    (`ChainController.leds`) into actions (n, 6), float32. Updates the search walk's turn_steps and turn_sign;
+    turn_starts and turn_signs are its draws (n,) (unused when nobody searches)."""
+    for i in range(obs.shape[0]):
+        b = behaviour[i]
+        f = follow[i]
+        if b == SEARCH:
+            x, y = _search_walk(obs, i, turn_steps, turn_sign, turn_starts, turn_signs, front_ir, c[13])
+        elif b == EXPLORE:
+            x, y = _explore(obs, i, ir_count, k, f, circle_sign[i], c[7])
+        elif b == CHAIN:
+            x, y = _hold_chain(obs, i, ir_count, k, f, c)
+        else:
+            x, y = _finished(obs, i, ir_count, k, f, c)
+        avoid_x = 0.0
+        avoid_y = 0.0
+        for s in range(ir_count):
+            reading = np.float64(obs[i, s])
+            avoid_x += reading * ir_directions[s, 0]
+            avoid_y += reading * ir_directions[s, 1]
+        x = x + -c[10] * avoid_x
+        y = y + -c[10] * avoid_y
+        left, right = _to_wheels(x, y, c[12], c[16], c[17])
+        actions[i, 0] = left
+        actions[i, 1] = right
+        for led in range(N_LEDS):
+            actions[i, 2 + led] = -1.0
+        lit = b == CHAIN or b == FINISHED
+        actions[i, 2 + (_next_led(f) if lit else 0)] = 1.0
+
+
+@_jit
+def _search_walk(obs: np.ndarray, i: int, turn_steps: np.ndarray, turn_sign: np.ndarray, turn_starts: np.ndarray,
+                 turn_signs: np.ndarray, front_ir: np.ndarray, obstacle_ir: float) -> tuple[float, float]:
+    """`schemas.search_walk` for one searcher."""
+    front = -np.inf
+    for s in front_ir:
+        front = max(front, np.float64(obs[i, s]))
+    if turn_steps[i] == 0 and front > obstacle_ir:
+        turn_steps[i] = turn_starts[i]
+        turn_sign[i] = turn_signs[i]
+    if turn_steps[i] > 0:
+        turn_steps[i] -= 1
+        return 0.0, turn_sign[i]
+    return 1.0, 0.0
+
+
+@_jit
+def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, sign: float,
+             chain_spacing: float) -> tuple[float, float]:
+    """Towards a prey in view, else `schemas.circle_around` the followed member."""
+    if _sees(obs, i, ir_count, k, RED):
+        return 1.0 * _nearest(obs, i, ir_count, k, RED, 0), 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
+    dx = _nearest(obs, i, ir_count, k, f, 0)
+    dy = _nearest(obs, i, ir_count, k, f, 1)
+    radial = min(max((_distance_to(obs, i, ir_count, k, f) - chain_spacing) / 0.1, -1.0), 1.0)
+    return -dy * sign + radial * dx, dx * sign + radial * dy
+
+
+@_jit
+def _keep_distance(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.ndarray) -> tuple[float, float]:
+    """`schemas.keep_distance` to the nearest blob of colour f."""
+    distance = _distance_to(obs, i, ir_count, k, f)
+    push = -1.0 if distance < c[7] - c[8] else (1.0 if distance > c[7] else 0.0)
+    return push * _nearest(obs, i, ir_count, k, f, 0), push * _nearest(obs, i, ir_count, k, f, 1)
+
+
+@_jit
+def _hold_chain(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.ndarray) -> tuple[float, float]:
+    """`schemas.hold_chain`: spacing, alignment with a successor, a tail's lean towards a prey in view."""
+    x, y = _keep_distance(obs, i, ir_count, k, f, c)
+    successor = _next_led(_next_led(f))
+    has_next = _distance_to(obs, i, ir_count, k, successor) < c[14]
+    align_x = 0.0
+    align_y = 0.0
+    if has_next:
+        px, py = _nearest(obs, i, ir_count, k, f, 0), _nearest(obs, i, ir_count, k, f, 1)
+        nx, ny = _nearest(obs, i, ir_count, k, successor, 0), _nearest(obs, i, ir_count, k, successor, 1)
+        if px * nx + py * ny > c[9]:
+            inward_x = px + nx
+            inward_y = py + ny
+            norm = math.sqrt(inward_x * inward_x + inward_y * inward_y)
+            if norm > 1e-9:
+                inward_x = inward_x / norm
+                inward_y = inward_y / norm
+            else:
+                inward_x = 0.0
+                inward_y = 0.0
+            align_x = c[11] * inward_x
+            align_y = c[11] * inward_y
+    x = x + align_x
+    y = y + align_y
+    lean_x = 0.0
+    lean_y = 0.0
+    if not has_next and _sees(obs, i, ir_count, k, RED):
+        lean_x = c[15] * _nearest(obs, i, ir_count, k, RED, 0)
+        lean_y = c[15] * _nearest(obs, i, ir_count, k, RED, 1)
+    return x + lean_x, y + lean_y
+
+
+@_jit
+def _finished(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.ndarray) -> tuple[float, float]:
+    """`ChainController._finished`: close in on the prey while within chain spacing of the previous neighbour."""
+    x = 0.0
+    y = 0.0
+    in_reach = _distance_to(obs, i, ir_count, k, f) <= c[7]
+    if in_reach and _sees(obs, i, ir_count, k, RED) and _nearest(obs, i, ir_count, k, RED, 2) > c[3]:
+        x = 1.0 * _nearest(obs, i, ir_count, k, RED, 0)
+        y = 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
+    keep_x, keep_y = _keep_distance(obs, i, ir_count, k, f, c)
+    return x + keep_x, y + keep_y
+
+
+@_jit
+def _to_wheels(x: float, y: float, stop_below: float, max_turn: float,
+               turn_saturation: float) -> tuple[float, float]:
+    """`schemas.to_wheels` for one vector."""
+    length = min(math.sqrt(x * x + y * y), 1.0)
+    if length < stop_below:
+        return 0.0, 0.0
+    angle = math.atan2(y, x)
+    forward = length * min(max(math.cos(angle), 0.0), 1.0)
+    turn = max_turn * min(max(angle / turn_saturation, -1.0), 1.0) * (1.0 if length > 0 else 0.0)
+    left = forward - turn
+    right = forward + turn
+    scale = max(max(abs(left), abs(right)), 1.0)
+    return left / scale, right / scale

@@ -1,0 +1,106 @@
+"""The controller's numba kernels give the same actions and memory as its numpy reference (`use_kernels=False`).
+
+Two checks: whole episodes driven side by side (every step's float32 actions and every memory array equal), and
+single steps on random observation stacks and random controller memory (hypothesis), with blob distances drawn on
+the controller's thresholds so that every comparison's boundary is hit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import chainenv
+from chainenv.layout import BLOB_FIELDS, CAMERA_COLOURS, ObservationLayout
+from policies import ChainController, controller, schemas
+
+MEMORY = ("behaviour", "follow", "homeward", "circle_sign", "turn_steps", "turn_sign")
+THRESHOLDS = (controller.PREY_FINISH_DISTANCE, controller.FINISHED_HOLD, controller.REACHED,
+              controller.NEST_ARRIVAL, schemas.CHAIN_SPACING, schemas.CHAIN_SPACING - schemas.SPACING_DEADBAND,
+              schemas.SUCCESSOR_DISTANCE)
+
+
+def pair(layout: ObservationLayout, agents: list[str], seed: int, p: tuple[float, float] = (0.125, 0.004)):
+    """A numpy-reference controller and a kernel controller, reset alike."""
+    reference = ChainController(*p, layout=layout, use_kernels=False)
+    fast = ChainController(*p, layout=layout)
+    reference.reset(agents, seed)
+    fast.reset(agents, seed)
+    return reference, fast
+
+
+def assert_same_step(reference: ChainController, fast: ChainController, observations: dict) -> dict:
+    expected = reference.act(observations)
+    got = fast.act(observations)
+    for agent in reference.agents:
+        np.testing.assert_array_equal(got[agent], expected[agent], err_msg=f"action of {agent}")
+    for name in MEMORY:
+        np.testing.assert_array_equal(getattr(fast, name), getattr(reference, name), err_msg=name)
+    return expected
+
+
+@pytest.mark.parametrize("fields, seed, steps", [
+    (dict(n_robots=10, prey_distance=0.6), 0, 2500),
+    (dict(n_robots=10, prey_distance=1.8), 1, 2500),
+    (dict(n_robots=20, prey_distance=1.2), 2, 1500),
+    (dict(n_robots=5, prey_distance=None), 3, 1500),
+    (dict(n_robots=8, prey_distance=1.2, ir_count=8, blobs_per_colour=2), 4, 1500),
+])
+def test_episodes_driven_side_by_side_are_identical(fields, seed, steps):
+    env = chainenv.parallel_env(**fields)
+    observations, _ = env.reset(seed=seed)
+    reference, fast = pair(env.layout, env.possible_agents, seed, (0.5, 0.01))  # high probabilities: many switches
+    seen = set()
+    for _ in range(steps):
+        actions = assert_same_step(reference, fast, observations)
+        seen.update(reference.behaviour.tolist())
+        observations, *_ = env.step(actions)
+        if not env.agents:
+            break
+    assert seen >= {controller.SEARCH, controller.EXPLORE, controller.CHAIN}, seen
+
+
+@st.composite
+def observation_stacks(draw) -> tuple[ObservationLayout, np.ndarray]:
+    """n observations with random IR and blobs; distances often exactly on a controller threshold (which only float64
+    observations can hold: a float32 is never equal to 0.3 or 0.26 as float64)."""
+    layout = draw(st.sampled_from([ObservationLayout(15, 4), ObservationLayout(8, 2), ObservationLayout(15, 1)]))
+    n = draw(st.integers(1, 12))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    obs = np.zeros((n, layout.size), dtype=draw(st.sampled_from([np.float32, np.float64])))
+    obs[:, layout.ir] = rng.uniform(0.0, 1.0, (n, layout.ir_count)) * (rng.random((n, layout.ir_count)) < 0.3)
+    candidates = np.array(THRESHOLDS + (0.05, 0.6, 0.9))
+    obs[:, layout.ir][rng.random((n, layout.ir_count)) < 0.1] = schemas.OBSTACLE_IR
+    for i in range(n):
+        for colour in CAMERA_COLOURS:
+            count = rng.integers(0, layout.blobs_per_colour + 1) * (rng.random() < 0.7)
+            exact = rng.random(count) < 0.5
+            distances = np.sort(np.where(exact, rng.choice(candidates, count), rng.uniform(0.05, 1.0, count)))
+            bearings = rng.choice([0.0, np.pi / 2, np.pi, 2.0], count) if rng.random() < 0.3 \
+                else rng.uniform(-np.pi, np.pi, count)
+            records = np.stack([np.cos(bearings), np.sin(bearings), distances, np.ones(count)], axis=1)
+            start = layout.blobs(colour).start
+            obs[i, start:start + count * BLOB_FIELDS] = records.reshape(-1)
+        obs[i, layout.own_led.start + rng.integers(0, 4)] = 1.0
+    return layout, obs
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(observation_stacks(), st.integers(0, 2**32 - 1), st.sampled_from([(0.125, 0.004), (1.0, 1.0), (0.5, 0.5)]))
+def test_one_step_from_random_memory_is_identical(stack, seed, p):
+    layout, obs = stack
+    n = len(obs)
+    agents = [f"robot_{i}" for i in range(n)]
+    reference, fast = pair(layout, agents, seed, p)
+    rng = np.random.default_rng(seed)
+    memory = {"behaviour": rng.integers(0, 4, n), "follow": rng.integers(0, 4, n),
+              "homeward": rng.random(n) < 0.5, "circle_sign": rng.choice([-1.0, 1.0], n),
+              "turn_steps": rng.integers(0, 3, n), "turn_sign": rng.choice([-1.0, 1.0], n)}
+    for c in (reference, fast):
+        for name, value in memory.items():
+            setattr(c, name, value.copy())
+    observations = dict(zip(agents, obs))
+    for _ in range(3):  # the second and third steps start from the memory the first one left
+        assert_same_step(reference, fast, observations)
