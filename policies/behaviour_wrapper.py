@@ -65,8 +65,8 @@ class BehaviourExecutor:
         orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign)
         straight = schemas.go_straight(p.n)
         motions = {
-            Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir, self.turn_steps,
-                                                  self.turn_sign, self._rng),
+            Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir,
+                                                          self.turn_steps, self.turn_sign, self._rng),
             Primitive.OUTWARD: lambda: np.where(tracked[:, None], orbit, straight),
             Primitive.HOMEWARD: lambda: np.where(tracked[:, None], orbit, straight),
             Primitive.HOLD: lambda: np.where(tracked[:, None], schemas.hold_chain(p, self.follow), 0.0),
@@ -100,10 +100,18 @@ class BehaviourExecutor:
 
 
 class BehaviourActions(BaseParallelWrapper):
-    """A chainenv ParallelEnv whose per-robot action is a `Primitive` (Discrete(5)); observations are unchanged."""
+    """A chainenv ParallelEnv whose per-robot action is a `Primitive` (Discrete(5)); observations are unchanged.
 
-    def __init__(self, env: ParallelEnv) -> None:
+    With `decision_steps` = k > 1, one `step` runs the chosen primitives for k control steps (fewer if the episode
+    ends first) and returns the last observations and the summed rewards: the policy decides once per k steps,
+    which shortens the horizon it has to assign credit over by k.
+    """
+
+    def __init__(self, env: ParallelEnv, decision_steps: int = 1) -> None:
         super().__init__(env)
+        if not isinstance(decision_steps, int) or isinstance(decision_steps, bool) or decision_steps < 1:
+            raise ValueError(f"decision_steps = {decision_steps!r} must be a positive int")
+        self.decision_steps = decision_steps
         self.executor = BehaviourExecutor(env.layout)
         self._action_space = Discrete(len(Primitive))
         self._observations: dict[str, np.ndarray] | None = None
@@ -125,8 +133,15 @@ class BehaviourActions(BaseParallelWrapper):
         missing = [a for a in agents if a not in actions]
         if missing:
             raise ValueError(f"no action for agent(s) {missing}; every robot acts every step")
-        obs = np.stack([self._observations[a] for a in agents])
-        env_actions = self.executor(obs, np.array([int(actions[a]) for a in agents]))
-        result = self.env.step(dict(zip(agents, env_actions)))
-        self._observations = result[0]
-        return result
+        choices = np.array([int(actions[a]) for a in agents])
+        total = dict.fromkeys(agents, 0.0)
+        for _ in range(self.decision_steps):
+            obs = np.stack([self._observations[a] for a in agents])
+            env_actions = self.executor(obs, choices)
+            observations, rewards, terminations, truncations, infos = self.env.step(dict(zip(agents, env_actions)))
+            self._observations = observations
+            for a in agents:
+                total[a] += rewards[a]
+            if not self.env.agents:
+                break
+        return observations, total, terminations, truncations, infos

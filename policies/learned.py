@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium.spaces import Box
 
 from chainenv.layout import ACTION_LAYOUT, ObservationLayout
 from policies.behaviour_wrapper import BehaviourExecutor, Primitive
@@ -31,11 +32,16 @@ class ModelCard:
     action_level: str  # 'wheels' (the env's Box(6)) or 'behaviours' (Discrete(5) primitives)
     ir_count: int
     blobs_per_colour: int
+    decision_steps: int = 1  # behaviours: control steps per decision (`BehaviourActions(decision_steps=)`)
+    frame_stack: int = 1  # the model sees its last frame_stack decisions' observations (SB3 `VecFrameStack`)
 
     def __post_init__(self) -> None:
         if self.action_level not in ACTION_LEVELS:
             raise ValueError(f"action_level {self.action_level!r} is not one of {ACTION_LEVELS}")
-        for name in ("ir_count", "blobs_per_colour"):
+        if self.action_level == "wheels" and self.decision_steps != 1:
+            raise ValueError(f"decision_steps = {self.decision_steps!r}: only the behaviours level decides less "
+                             "often than every control step")
+        for name in ("ir_count", "blobs_per_colour", "decision_steps", "frame_stack"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"model card {name} = {value!r} must be a positive int")
@@ -45,8 +51,10 @@ class ModelCard:
         return ObservationLayout(ir_count=self.ir_count, blobs_per_colour=self.blobs_per_colour)
 
     @classmethod
-    def for_layout(cls, layout: ObservationLayout, action_level: str) -> ModelCard:
-        return cls(action_level=action_level, ir_count=layout.ir_count, blobs_per_colour=layout.blobs_per_colour)
+    def for_layout(cls, layout: ObservationLayout, action_level: str, decision_steps: int = 1,
+                   frame_stack: int = 1) -> ModelCard:
+        return cls(action_level=action_level, ir_count=layout.ir_count, blobs_per_colour=layout.blobs_per_colour,
+                   decision_steps=decision_steps, frame_stack=frame_stack)
 
 
 def attach_card(model: Any, card: ModelCard) -> None:
@@ -64,6 +72,9 @@ class LearnedPolicy:
         self.deterministic = deterministic
         self._executor = BehaviourExecutor(card.layout) if card.action_level == "behaviours" else None
         self.agents: list[str] = []
+        self._steps = 0  # control steps since reset: a behaviours model decides every card.decision_steps
+        self._choices: np.ndarray | None = None
+        self._stacked: Any = None  # SB3 StackedObservations: the last frame_stack decisions' observations
 
     @classmethod
     def load(cls, path: str | Path, layout: ObservationLayout | None = None,
@@ -87,6 +98,7 @@ class LearnedPolicy:
     def reset(self, agents: list[str], seed: int | None = None) -> None:
         """Start an episode for `agents`; `seed` fixes the behaviour primitives' random turns."""
         self.agents = list(agents)
+        self._steps = 0
         if self._executor is not None:
             self._executor.reset(len(agents), seed)
 
@@ -97,9 +109,25 @@ class LearnedPolicy:
         if obs.shape[1] != self.card.layout.size:
             raise ValueError(f"observations have {obs.shape[1]} values, the model was trained for layout "
                              f"{_describe(self.card.layout)}")
-        choices, _ = self.model.predict(obs, deterministic=self.deterministic)
-        actions = choices if self._executor is None else self._executor(obs, choices)
+        if self._steps % self.card.decision_steps == 0:
+            self._choices, _ = self.model.predict(self._model_input(obs), deterministic=self.deterministic)
+        actions = self._choices if self._executor is None else self._executor(obs, self._choices)
+        self._steps += 1
         return {agent: np.asarray(actions[i], dtype=np.float32) for i, agent in enumerate(self.agents)}
+
+
+    def _model_input(self, obs: np.ndarray) -> np.ndarray:
+        """The observations as the model saw them in training: stacked like SB3's `VecFrameStack` (zeros before
+        the episode's first decision) when its card says so."""
+        if self.card.frame_stack == 1:
+            return obs
+        from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+        if self._steps == 0:
+            space = Box(-np.inf, np.inf, obs.shape[1:], dtype=np.float32)
+            self._stacked = StackedObservations(len(obs), self.card.frame_stack, space)
+            return self._stacked.reset(obs)
+        return self._stacked.update(obs, np.zeros(len(obs), dtype=bool), [{} for _ in obs])[0]
 
 
 def from_file(seed: int | None = None, path: str = "", deterministic: bool = True) -> LearnedPolicy:
@@ -125,9 +153,9 @@ def read_card(model: Any, source: str | Path) -> ModelCard:
 def _check_spaces(model: Any, card: ModelCard) -> None:
     """Refuse a model whose spaces disagree with its card."""
     shape = tuple(model.observation_space.shape)
-    if shape != (card.layout.size,):
+    if shape != (card.layout.size * card.frame_stack,):
         raise ValueError(f"the model's observation space has shape {shape}, its card says layout "
-                         f"{_describe(card.layout)}")
+                         f"{_describe(card.layout)} x frame_stack {card.frame_stack}")
     action = model.action_space
     expected = (len(Primitive),) if card.action_level == "behaviours" else (ACTION_LAYOUT.size,)
     size = (int(action.n),) if hasattr(action, "n") else tuple(action.shape)

@@ -90,3 +90,39 @@ def test_same_seed_same_primitives_same_episode():
 
     assert np.array_equal(trajectory(2), trajectory(2))
     assert not np.array_equal(trajectory(2), trajectory(3))
+
+
+def test_decision_steps_run_one_choice_for_k_control_steps_and_sum_the_rewards():
+    k = 8
+    fields = dict(n_robots=3, prey_distance=0.6, reward="shaped")
+    wrapped = BehaviourActions(chainenv.parallel_env(**fields), decision_steps=k)
+    single = BehaviourActions(chainenv.parallel_env(**fields))
+    wrapped.reset(seed=4)
+    single.reset(seed=4)
+    choices = dict(zip(wrapped.possible_agents, [Primitive.SEARCH, Primitive.HOLD, Primitive.APPROACH_PREY]))
+    observations, rewards, *_ , infos = wrapped.step(choices)
+    summed = 0.0
+    for _ in range(k):
+        expected_obs, step_rewards, *_ , expected_infos = single.step(choices)
+        summed += step_rewards["robot_0"]
+    assert infos["robot_0"]["time"] == expected_infos["robot_0"]["time"] == pytest.approx(k * 0.12)
+    np.testing.assert_array_equal(observations["robot_1"], expected_obs["robot_1"])
+    assert rewards["robot_0"] == pytest.approx(summed)
+    np.testing.assert_array_equal(wrapped.world_state.positions, single.world_state.positions)
+
+
+def test_decision_steps_stop_at_the_end_of_the_episode():
+    env = BehaviourActions(chainenv.parallel_env(n_robots=2, prey_distance=0.6, max_cycles=10), decision_steps=4)
+    env.reset(seed=0)
+    ends = []
+    for _ in range(3):
+        *_, terminations, truncations, infos = env.step(dict.fromkeys(env.possible_agents, Primitive.SEARCH))
+        ends.append(truncations["robot_0"])
+    assert ends == [False, False, True]
+    assert not env.agents and infos["robot_0"]["time"] == pytest.approx(10 * 0.12)
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.5, True])
+def test_bad_decision_steps_are_refused_by_name(bad):
+    with pytest.raises(ValueError, match="decision_steps"):
+        BehaviourActions(chainenv.parallel_env(n_robots=2, prey_distance=0.6), decision_steps=bad)

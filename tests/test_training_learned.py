@@ -15,16 +15,17 @@ from policies.learned import LearnedPolicy, ModelCard, attach_card  # noqa: E402
 from training.vec_env import ParallelVecEnv  # noqa: E402
 
 
-def saved_model(path, action_level="wheels", card=True, **fields):
+def saved_model(path, action_level="wheels", card=True, decision_steps=1, **fields):
     """An untrained PPO model for a 2-robot env with `fields`, saved to `path` (with its card unless told)."""
     def make():
         env = chainenv.parallel_env(n_robots=2, prey_distance=0.6, **fields)
-        return BehaviourActions(env) if action_level == "behaviours" else env
+        return BehaviourActions(env, decision_steps) if action_level == "behaviours" else env
 
     venv = ParallelVecEnv(make)
     model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu")
     if card:
-        attach_card(model, ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], action_level))
+        attach_card(model, ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], action_level,
+                                                decision_steps))
     model.save(path)
     return path
 
@@ -62,3 +63,50 @@ def test_a_truncated_file_and_a_model_without_a_card_are_refused(tmp_path):
         LearnedPolicy.load(tmp_path / "missing.zip")
     with pytest.raises(ValueError, match="no chainenv model card"):
         LearnedPolicy.load(saved_model(tmp_path / "bare.zip", card=False))
+
+
+def test_a_behaviours_model_with_decision_steps_decides_once_per_k_control_steps(tmp_path):
+    policy = LearnedPolicy.load(saved_model(tmp_path / "k4.zip", "behaviours", decision_steps=4))
+    assert policy.card.decision_steps == 4
+    decisions = []
+    predict = policy.model.predict
+    policy.model.predict = lambda obs, deterministic: decisions.append(len(obs)) or predict(obs, deterministic)
+    env = chainenv.parallel_env(n_robots=2, prey_distance=0.6)
+    observations, _ = env.reset(seed=0)
+    for episode in range(2):
+        policy.reset(env.agents, seed=episode)
+        for _ in range(9):
+            observations, *_ = env.step(policy.act(observations))
+    assert decisions == [2] * 6  # steps 0, 4, 8 of each episode
+
+
+def test_a_card_refuses_decision_steps_for_the_wheels_level():
+    with pytest.raises(ValueError, match="decision_steps"):
+        ModelCard("wheels", 15, 4, decision_steps=8)
+    with pytest.raises(ValueError, match="decision_steps"):
+        ModelCard("behaviours", 15, 4, decision_steps=0)
+
+
+def test_a_frame_stacked_model_sees_the_same_stacked_input_as_in_training(tmp_path):
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    def make():
+        return chainenv.parallel_env(n_robots=2, prey_distance=0.6)
+
+    venv = VecFrameStack(ParallelVecEnv(make), 3)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu")
+    attach_card(model, ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], "wheels", frame_stack=3))
+    model.save(tmp_path / "stack3.zip")
+    policy = LearnedPolicy.load(tmp_path / "stack3.zip")
+    assert policy.card.frame_stack == 3
+    venv.seed(7)
+    stacked = venv.reset()
+    env = make()
+    observations, _ = env.reset(seed=7)
+    policy.reset(env.possible_agents)
+    for _ in range(6):
+        expected, _ = model.predict(stacked, deterministic=True)
+        actions = policy.act(observations)
+        np.testing.assert_array_equal(np.stack([actions[a] for a in env.possible_agents]), expected)
+        stacked, *_ = venv.step(expected)
+        observations, *_ = env.step(actions)

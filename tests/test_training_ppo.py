@@ -73,5 +73,17 @@ def test_cli_refuses_bad_options():
         train_ppo.parse_args(["--copies", "0"])
     with pytest.raises(SystemExit):
         train_ppo.parse_args(["--action-level", "joints"])
-    cfg = train_ppo.parse_args(["--distance", "0.6", "1.2", "--action-level", "behaviours"])
-    assert cfg.distance == (0.6, 1.2) and cfg.action_level == "behaviours"
+    with pytest.raises(SystemExit):
+        train_ppo.parse_args(["--decision-steps", "8"])  # wheels decide every control step
+    cfg = train_ppo.parse_args(["--distance", "0.6", "1.2", "--action-level", "behaviours", "--decision-steps", "8"])
+    assert cfg.distance == (0.6, 1.2) and cfg.action_level == "behaviours" and cfg.decision_steps == 8
+    assert cfg.env_fields(0.6)["shaping_gamma"] == pytest.approx(cfg.gamma ** (1 / 8))
+
+
+def test_cli_behaviours_run_with_decision_steps_and_frame_stack_evaluates_its_model(tmp_path):
+    out = tmp_path / "bk"
+    train_ppo.main([*TINY, "--action-level", "behaviours", "--decision-steps", "2", "--frame-stack", "2",
+                    "--total-steps", "400", "--out", str(out), "--eval-trials", "1", "--eval-time", "6"])
+    card = LearnedPolicy.load(out / "model.zip").card
+    assert (card.action_level, card.decision_steps, card.frame_stack) == ("behaviours", 2, 2)
+    assert json.loads((out / "eval.json").read_text())["setup"] == "10x0.6".replace("10", "3")

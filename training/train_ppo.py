@@ -18,10 +18,11 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable
 
+import torch
 from pettingzoo import ParallelEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CheckpointCallback
-from stable_baselines3.common.vec_env import VecMonitor
+from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor
 
 import chainenv
 from policies.behaviour_wrapper import BehaviourActions
@@ -46,8 +47,12 @@ class TrainConfig:
                                        (0.6,), nargs="+")
     action_level: str = _arg("'wheels' (the env's Box(6) action) or 'behaviours' (Discrete(5) primitives)",
                              "wheels", choices=ACTION_LEVELS)
+    decision_steps: int = _arg("behaviours: control steps each decision is held for (wheels: must be 1)", 1)
+    frame_stack: int = _arg("observations of the last K decisions stacked as the policy's input (SB3 "
+                            "VecFrameStack); 1 = the current one only", 1)
     reward: str = _arg("team reward scheme of the env", "sparse", choices=("sparse", "shaped"))
-    total_steps: int = _arg("total timesteps (agent-steps: one per robot and control step)", 1_000_000)
+    total_steps: int = _arg("total timesteps: agent-decisions, one per robot and decision (a control step unless "
+                            "--decision-steps > 1)", 1_000_000)
     seed: int = _arg("seed of PPO and the env copies (copy j gets seed + j)", 0)
     copies: int = _arg("env copies stepped together (slots = copies x robots)", 4)
     episode_time: float = _arg("training episode time limit, simulated seconds", 2000.0)
@@ -55,11 +60,13 @@ class TrainConfig:
     batch_size: int = _arg("PPO minibatch size", 256)
     n_epochs: int = _arg("PPO epochs per rollout", 10)
     learning_rate: float = _arg("Adam learning rate", 3e-4)
-    gamma: float = _arg("discount (also the env's shaping_gamma)", 0.99)
+    gamma: float = _arg("discount per decision (the env's shaping_gamma is its decision_steps-th root)", 0.99)
     ent_coef: float = _arg("entropy bonus weight", 0.0)
     checkpoint_every: int = _arg("timesteps between checkpoints", 100_000)
     eval_trials: int = _arg("held-out trials (seeds from 1,000,000) of the final model on the last D", 0)
     eval_time: float = _arg("time limit of an evaluation trial, simulated seconds (paper: 10,000)", 10_000.0)
+    torch_threads: int = _arg("torch CPU threads (1 is fastest for these small MLPs, and leaves cores to other "
+                              "runs)", 1)
     out: Path = _arg("output folder", Path("runs/ppo"))
     resume: Path | None = _arg("checkpoint zip to continue from (its step count counts towards total-steps)",
                                None)
@@ -68,8 +75,9 @@ class TrainConfig:
     def env_fields(self, distance: float) -> dict[str, Any]:
         """The chainenv config fields of a training env at nest-prey distance `distance`."""
         max_cycles = math.ceil(self.episode_time / chainenv.ChainEnvConfig().control_dt - 1e-9)
-        return dict(n_robots=self.robots, prey_distance=distance, reward=self.reward, shaping_gamma=self.gamma,
-                    max_cycles=max_cycles)
+        # the env shapes per control step; gamma is per decision, so the shaping discount is its k-th root
+        return dict(n_robots=self.robots, prey_distance=distance, reward=self.reward,
+                    shaping_gamma=self.gamma ** (1.0 / self.decision_steps), max_cycles=max_cycles)
 
 
 def env_factory(cfg: TrainConfig, distance: float) -> Callable[[], ParallelEnv]:
@@ -78,21 +86,23 @@ def env_factory(cfg: TrainConfig, distance: float) -> Callable[[], ParallelEnv]:
 
     def make() -> ParallelEnv:
         env = chainenv.parallel_env(**env_fields)
-        return BehaviourActions(env) if cfg.action_level == "behaviours" else env
+        return BehaviourActions(env, cfg.decision_steps) if cfg.action_level == "behaviours" else env
 
     return make
 
 
-def make_vec_env(cfg: TrainConfig, distance: float) -> VecMonitor:
-    return VecMonitor(ParallelVecEnv(env_factory(cfg, distance), cfg.copies))
+def make_vec_env(cfg: TrainConfig, distance: float) -> VecEnv:
+    venv = VecMonitor(ParallelVecEnv(env_factory(cfg, distance), cfg.copies))
+    return VecFrameStack(venv, cfg.frame_stack) if cfg.frame_stack > 1 else venv
 
 
 def train(cfg: TrainConfig) -> Path:
     """Run the whole training (every curriculum stage), save OUT/model.zip and return its path."""
+    torch.set_num_threads(cfg.torch_threads)
     cfg.out.mkdir(parents=True, exist_ok=True)
     (cfg.out / "train_config.json").write_text(json.dumps(_jsonable(cfg), indent=2) + "\n")
     venv = make_vec_env(cfg, cfg.distance[0])
-    model = _make_model(cfg, venv)
+    model = make_model(cfg, venv)
     shares = [cfg.total_steps * (i + 1) // len(cfg.distance) for i in range(len(cfg.distance))]
     for stage, (distance, stage_end) in enumerate(zip(cfg.distance, shares)):
         if stage > 0:
@@ -116,9 +126,10 @@ def train(cfg: TrainConfig) -> Path:
     return path
 
 
-def _make_model(cfg: TrainConfig, venv: VecMonitor) -> PPO:
+def make_model(cfg: TrainConfig, venv: VecEnv) -> PPO:
     """A new PPO model carrying its card, or the --resume checkpoint after checking its card against this run."""
-    card = ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], cfg.action_level)
+    card = ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], cfg.action_level, cfg.decision_steps,
+                                cfg.frame_stack)
     if cfg.resume is not None:
         model = PPO.load(cfg.resume, env=venv, device="cpu", tensorboard_log=str(cfg.out / "tb"))
         if read_card(model, cfg.resume) != card:
@@ -167,9 +178,12 @@ def parse_args(argv: list[str] | None = None) -> TrainConfig:
         parser.add_argument(option, type=kind, default=f.default, help=f.metadata["help"], **extra)
     values = vars(parser.parse_args(argv))
     values["distance"] = tuple(values["distance"])
-    for name in ("robots", "total_steps", "copies", "n_steps", "batch_size", "n_epochs", "checkpoint_every"):
+    for name in ("robots", "total_steps", "copies", "n_steps", "batch_size", "n_epochs", "checkpoint_every",
+                 "decision_steps", "frame_stack", "torch_threads"):
         if values[name] < 1:
             parser.error(f"argument --{name.replace('_', '-')}: {values[name]} must be at least 1")
+    if values["decision_steps"] != 1 and values["action_level"] != "behaviours":
+        parser.error(f"argument --decision-steps: {values['decision_steps']} needs --action-level behaviours")
     try:
         for distance in values["distance"]:
             chainenv.make_config(n_robots=values["robots"], prey_distance=distance)

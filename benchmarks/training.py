@@ -1,0 +1,77 @@
+"""Training throughput: agent-steps per second of shared-policy PPO at both action levels, and how the wall time
+splits between the env (the vec-env's step and reset) and the learner (policy forward passes and PPO updates).
+
+The same hyperparameters as `results/run_training.sh` (N = 10, D = 0.6, 8 env copies), a short run per level, one
+process, with one torch thread (the training default) and with torch's default of one per core. Needs the `train`
+extra.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import torch
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from benchmarks.common import table
+from training.train_ppo import TrainConfig, make_model, make_vec_env
+
+LEVELS = {  # action level -> (its run_training.sh options, agent-decisions timed)
+    "wheels": (dict(gamma=0.999, n_steps=256), 2 * 8 * 10 * 256),
+    "behaviours": (dict(decision_steps=8, gamma=0.99, ent_coef=0.01, n_steps=128), 2 * 8 * 10 * 128),
+}
+
+
+class TimedVecEnv(VecEnvWrapper):
+    """Adds up the wall time spent inside the wrapped vec-env's reset and step."""
+
+    def __init__(self, venv) -> None:
+        super().__init__(venv)
+        self.seconds = 0.0
+
+    def reset(self):
+        start = time.perf_counter()
+        obs = self.venv.reset()
+        self.seconds += time.perf_counter() - start
+        return obs
+
+    def step_wait(self):
+        start = time.perf_counter()
+        result = self.venv.step_wait()
+        self.seconds += time.perf_counter() - start
+        return result
+
+
+def measure(level: str, threads: int) -> list:
+    """One row: agent-decisions/s, robot control steps/s, env and learner shares of the learn() wall time."""
+    options, decisions = LEVELS[level]
+    cfg = TrainConfig(robots=10, distance=(0.6,), action_level=level, reward="shaped", copies=8, batch_size=1024,
+                      n_epochs=5, progress=False, torch_threads=threads, **options)
+    torch.set_num_threads(threads)
+    venv = TimedVecEnv(make_vec_env(cfg, 0.6))
+    model = make_model(cfg, venv)
+    model.tensorboard_log = None
+    start = time.perf_counter()
+    model.learn(decisions)
+    wall = time.perf_counter() - start
+    done = model.num_timesteps
+    venv.close()
+    env_share = venv.seconds / wall
+    return [level, threads, cfg.decision_steps, done / wall, done * cfg.decision_steps / wall, f"{env_share:.0%}",
+            f"{1 - env_share:.0%}"]
+
+
+def run() -> str:
+    rows = [measure(level, threads) for level in LEVELS for threads in (1, os.cpu_count() or 1)]
+    note = ("\nagent-decisions = SB3 timesteps (one per robot and decision); a behaviours decision is held for "
+            "decision_steps control steps. learner = everything in learn() outside the env: forward passes while "
+            "collecting, PPO's epochs, logging. torch's default is one thread per core; on these small MLPs more "
+            "threads only add synchronisation.\n")
+    return table("Training throughput, shared PPO, (N, D) = (10, 0.6), 8 copies",
+                 ["action level", "torch threads", "control steps per decision", "agent-decisions/s",
+                  "robot control steps/s", "env share", "learner share"], rows) + note
+
+
+if __name__ == "__main__":
+    print(run())
