@@ -143,8 +143,10 @@ def read_card(model: Any, source: str | Path) -> ModelCard:
         raise ValueError(f"{source} has no chainenv model card; before saving a model made outside "
                          "training.train_ppo, call policies.learned.attach_card(model, ModelCard(...))")
     names = {f.name for f in dataclasses.fields(ModelCard)}
-    if set(raw) != names:
-        raise ValueError(f"{source}: its model card has fields {sorted(raw)}, expected {sorted(names)}")
+    required = {f.name for f in dataclasses.fields(ModelCard) if f.default is dataclasses.MISSING}
+    if not required <= set(raw) <= names:  # a card from before an optional field existed has its default
+        raise ValueError(f"{source}: its model card has fields {sorted(raw)}, expected {sorted(required)} and "
+                         f"optionally {sorted(names - required)}")
     card = ModelCard(**raw)
     _check_spaces(model, card)
     return card
