@@ -130,9 +130,14 @@ class LearnedPolicy:
         return self._stacked.update(obs, np.zeros(len(obs), dtype=bool), [{} for _ in obs])[0]
 
 
-def from_file(seed: int | None = None, path: str = "", deterministic: bool = True) -> LearnedPolicy:
+def from_file(seed: int | None = None, path: str = "", deterministic: bool = True,
+              torch_threads: int = 1) -> LearnedPolicy:
     """Factory for `evaluation` specs (`policies.learned.from_file:path=models/x.zip`); the trial's policy seed
-    reaches the policy through `reset`."""
+    reaches the policy through `reset`. Sets torch's CPU threads for the process (sweep workers run one trial
+    each; one thread is faster for these small networks than torch's default of one per core)."""
+    import torch
+
+    torch.set_num_threads(torch_threads)
     return LearnedPolicy.load(path, deterministic=deterministic)
 
 

@@ -87,3 +87,20 @@ def test_cli_behaviours_run_with_decision_steps_and_frame_stack_evaluates_its_mo
     card = LearnedPolicy.load(out / "model.zip").card
     assert (card.action_level, card.decision_steps, card.frame_stack) == ("behaviours", 2, 2)
     assert json.loads((out / "eval.json").read_text())["setup"] == "10x0.6".replace("10", "3")
+
+
+def test_curves_are_written_from_a_runs_tensorboard_logs(tmp_path):
+    from PIL import Image
+
+    from training import curves
+
+    out = tmp_path / "run"
+    train_ppo.main([*TINY, "--total-steps", "1600", "--out", str(out)])
+    csv_path, png_path = curves.write_curves([out], tmp_path / "curves")
+    rows = csv_path.read_text().splitlines()
+    assert rows[0] == "run,tag,step,value"
+    assert any(",charts/success_rate," in r for r in rows) and any(",charts/episodic_return," in r for r in rows)
+    image = np.asarray(Image.open(png_path).convert("L"))
+    assert image.shape[1] > image.shape[0] > 200 and image.std() > 10  # a drawn figure, not a blank page
+    with pytest.raises(SystemExit):
+        curves.main([str(tmp_path / "no_such_run"), "--out", str(tmp_path / "x")])
