@@ -66,8 +66,8 @@ def run() -> str:
     rows = [measure(level, threads) for level in LEVELS for threads in (1, os.cpu_count() or 1)]
     note = ("\nagent-decisions = SB3 timesteps (one per robot and decision); a behaviours decision is held for "
             "decision_steps control steps. learner = everything in learn() outside the env: forward passes while "
-            "collecting, PPO's epochs, logging. torch's default is one thread per core; on these small MLPs more "
-            "threads only add synchronisation.\n")
+            "collecting, PPO's epochs, logging. torch's default is one thread per core; one process alone gains little "
+            "from it, and several processes side by side then oversubscribe the cores (see docs/learning.md).\n")
     return table("Training throughput, shared PPO, (N, D) = (10, 0.6), 8 copies",
                  ["action level", "torch threads", "control steps per decision", "agent-decisions/s",
                   "robot control steps/s", "env share", "learner share"], rows) + note

@@ -133,8 +133,8 @@ class LearnedPolicy:
 def from_file(seed: int | None = None, path: str = "", deterministic: bool = True,
               torch_threads: int = 1) -> LearnedPolicy:
     """Factory for `evaluation` specs (`policies.learned.from_file:path=models/x.zip`); the trial's policy seed
-    reaches the policy through `reset`. Sets torch's CPU threads for the process (sweep workers run one trial
-    each; one thread is faster for these small networks than torch's default of one per core)."""
+    reaches the policy through `reset`. Sets torch's CPU threads for the process: sweep workers run side by side,
+    one per core, and torch's default of one thread per core in each would oversubscribe the cores."""
     import torch
 
     torch.set_num_threads(torch_threads)

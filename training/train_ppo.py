@@ -65,8 +65,8 @@ class TrainConfig:
     checkpoint_every: int = _arg("timesteps between checkpoints", 100_000)
     eval_trials: int = _arg("held-out trials (seeds from 1,000,000) of the final model on the last D", 0)
     eval_time: float = _arg("time limit of an evaluation trial, simulated seconds (paper: 10,000)", 10_000.0)
-    torch_threads: int = _arg("torch CPU threads (1 is fastest for these small MLPs, and leaves cores to other "
-                              "runs)", 1)
+    torch_threads: int = _arg("torch CPU threads; 1 leaves the other cores to other runs (torch's default, one "
+                              "per core in every process, oversubscribes them)", 1)
     out: Path = _arg("output folder", Path("runs/ppo"))
     resume: Path | None = _arg("checkpoint zip to continue from (its step count counts towards total-steps)",
                                None)
