@@ -39,6 +39,12 @@ CONSTANT_NAMES = ("p_explore_to_chain", "p_chain_to_explore", "prey_finish_dista
                   "nest_arrival", "cos_folded", "chain_spacing", "spacing_deadband", "cos_align_below",
                   "avoid_gain", "align_gain", "stop_below", "obstacle_ir", "successor_distance", "tail_prey_pull",
                   "max_turn", "turn_saturation")
+if len(CONSTANT_NAMES) != 18:
+    raise ImportError("CONSTANT_NAMES and the positions below must list the same constants")
+# positions in the constants array, in CONSTANT_NAMES order
+(P_JOIN, P_LEAVE, PREY_FINISH, FINISHED_HOLD, REACHED, NEST_ARRIVAL, COS_FOLDED, CHAIN_SPACING,
+ SPACING_DEADBAND, COS_ALIGN_BELOW, AVOID_GAIN, ALIGN_GAIN, STOP_BELOW, OBSTACLE_IR, SUCCESSOR_DISTANCE,
+ TAIL_PREY_PULL, MAX_TURN, TURN_SATURATION) = range(18)
 
 
 @_jit
@@ -75,9 +81,9 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
                homeward: np.ndarray, join_draw: np.ndarray, leave_draw: np.ndarray, c: np.ndarray) -> bool:
     """Fig. 4's transitions of every robot (`ChainController.transition`), in place on behaviour, follow and
     homeward. Returns whether any robot now searches (the reference then draws the search walk's numbers)."""
-    p_join, p_leave, prey_finish, reached_below, nest_arrival, cos_folded, chain_spacing = (
-        c[0], c[1], c[2], c[4], c[5], c[6], c[7])
-    successor_distance = c[14]
+    p_join, p_leave, prey_finish, reached_below = c[P_JOIN], c[P_LEAVE], c[PREY_FINISH], c[REACHED]
+    nest_arrival, cos_folded, chain_spacing = c[NEST_ARRIVAL], c[COS_FOLDED], c[CHAIN_SPACING]
+    successor_distance = c[SUCCESSOR_DISTANCE]
     any_search = False
     for i in range(obs.shape[0]):
         sees_chain = False
@@ -176,9 +182,9 @@ def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: n
         b = behaviour[i]
         f = follow[i]
         if b == SEARCH:
-            x, y = _search_walk(obs, i, turn_steps, turn_sign, turn_starts, turn_signs, front_ir, c[13])
+            x, y = _search_walk(obs, i, turn_steps, turn_sign, turn_starts, turn_signs, front_ir, c[OBSTACLE_IR])
         elif b == EXPLORE:
-            x, y = _explore(obs, i, ir_count, k, f, circle_sign[i], c[7])
+            x, y = _explore(obs, i, ir_count, k, f, circle_sign[i], c[CHAIN_SPACING])
         elif b == CHAIN:
             x, y = _hold_chain(obs, i, ir_count, k, f, c)
         else:
@@ -189,9 +195,9 @@ def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: n
             reading = np.float64(obs[i, s])
             avoid_x += reading * ir_directions[s, 0]
             avoid_y += reading * ir_directions[s, 1]
-        x = x + -c[10] * avoid_x
-        y = y + -c[10] * avoid_y
-        left, right = _to_wheels(x, y, c[12], c[16], c[17])
+        x = x + -c[AVOID_GAIN] * avoid_x
+        y = y + -c[AVOID_GAIN] * avoid_y
+        left, right = _to_wheels(x, y, c[STOP_BELOW], c[MAX_TURN], c[TURN_SATURATION])
         actions[i, 0] = left
         actions[i, 1] = right
         for led in range(N_LEDS):
@@ -232,7 +238,8 @@ def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, sign: float
 def _keep_distance(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.ndarray) -> tuple[float, float]:
     """`schemas.keep_distance` to the nearest blob of colour f."""
     distance = _distance_to(obs, i, ir_count, k, f)
-    push = -1.0 if distance < c[7] - c[8] else (1.0 if distance > c[7] else 0.0)
+    spacing = c[CHAIN_SPACING]
+    push = -1.0 if distance < spacing - c[SPACING_DEADBAND] else (1.0 if distance > spacing else 0.0)
     return push * _nearest(obs, i, ir_count, k, f, 0), push * _nearest(obs, i, ir_count, k, f, 1)
 
 
@@ -241,13 +248,13 @@ def _hold_chain(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.nd
     """`schemas.hold_chain`: spacing, alignment with a successor, a tail's lean towards a prey in view."""
     x, y = _keep_distance(obs, i, ir_count, k, f, c)
     successor = _next_led(_next_led(f))
-    has_next = _distance_to(obs, i, ir_count, k, successor) < c[14]
+    has_next = _distance_to(obs, i, ir_count, k, successor) < c[SUCCESSOR_DISTANCE]
     align_x = 0.0
     align_y = 0.0
     if has_next:
         px, py = _nearest(obs, i, ir_count, k, f, 0), _nearest(obs, i, ir_count, k, f, 1)
         nx, ny = _nearest(obs, i, ir_count, k, successor, 0), _nearest(obs, i, ir_count, k, successor, 1)
-        if px * nx + py * ny > c[9]:
+        if px * nx + py * ny > c[COS_ALIGN_BELOW]:
             inward_x = px + nx
             inward_y = py + ny
             norm = math.sqrt(inward_x * inward_x + inward_y * inward_y)
@@ -257,15 +264,15 @@ def _hold_chain(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.nd
             else:
                 inward_x = 0.0
                 inward_y = 0.0
-            align_x = c[11] * inward_x
-            align_y = c[11] * inward_y
+            align_x = c[ALIGN_GAIN] * inward_x
+            align_y = c[ALIGN_GAIN] * inward_y
     x = x + align_x
     y = y + align_y
     lean_x = 0.0
     lean_y = 0.0
     if not has_next and _sees(obs, i, ir_count, k, RED):
-        lean_x = c[15] * _nearest(obs, i, ir_count, k, RED, 0)
-        lean_y = c[15] * _nearest(obs, i, ir_count, k, RED, 1)
+        lean_x = c[TAIL_PREY_PULL] * _nearest(obs, i, ir_count, k, RED, 0)
+        lean_y = c[TAIL_PREY_PULL] * _nearest(obs, i, ir_count, k, RED, 1)
     return x + lean_x, y + lean_y
 
 
@@ -274,8 +281,9 @@ def _finished(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.ndar
     """`ChainController._finished`: close in on the prey while within chain spacing of the previous neighbour."""
     x = 0.0
     y = 0.0
-    in_reach = _distance_to(obs, i, ir_count, k, f) <= c[7]
-    if in_reach and _sees(obs, i, ir_count, k, RED) and _nearest(obs, i, ir_count, k, RED, 2) > c[3]:
+    in_reach = _distance_to(obs, i, ir_count, k, f) <= c[CHAIN_SPACING]
+    closing = _sees(obs, i, ir_count, k, RED) and _nearest(obs, i, ir_count, k, RED, 2) > c[FINISHED_HOLD]
+    if in_reach and closing:
         x = 1.0 * _nearest(obs, i, ir_count, k, RED, 0)
         y = 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
     keep_x, keep_y = _keep_distance(obs, i, ir_count, k, f, c)
