@@ -9,6 +9,7 @@ Needs the `train` extra (stable-baselines3).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 
 import zipfile
 from dataclasses import asdict, dataclass
@@ -130,15 +131,34 @@ class LearnedPolicy:
         return self._stacked.update(obs, np.zeros(len(obs), dtype=bool), [{} for _ in obs])[0]
 
 
-def from_file(seed: int | None = None, path: str = "", deterministic: bool = True,
+def from_file(seed: int | None = None, path: str = "", digest: str = "", deterministic: bool = True,
               torch_threads: int = 1) -> LearnedPolicy:
-    """Factory for `evaluation` specs (`policies.learned.from_file:path=models/x.zip`); the trial's policy seed
-    reaches the policy through `reset`. Sets torch's CPU threads for the process: sweep workers run side by side,
-    one per core, and torch's default of one thread per core in each would oversubscribe the cores."""
+    """Factory for `evaluation` specs (`policies.learned.from_file:path=models/x.zip,digest=sha256-1a2b3c4d5e6f`);
+    the trial's policy seed reaches the policy through `reset`.
+
+    `digest`, 'sha256-' and a prefix (12 hex digits or more) of the file's SHA-256 (`file_digest`), pins the model:
+    a results DB keys trials by the spec, so without it a retrained file at the same path would reuse the old
+    model's trials; with it the spec changes with the file, and a file that no longer matches is refused. Sets torch's CPU threads
+    for the process: sweep workers run side by side, one per core, and torch's default of one thread per core in
+    each would oversubscribe the cores."""
     import torch
 
+    if digest:
+        actual = file_digest(path)
+        if not (isinstance(digest, str) and digest.startswith("sha256-") and len(digest) >= 19
+                and actual.startswith(digest.lower())):
+            raise ValueError(f"{path} has digest {actual[:19]}..., the spec's digest is {digest!r} ('sha256-' and at "
+                             "least 12 hex digits of it): the file changed, or the digest is wrong")
     torch.set_num_threads(torch_threads)
     return LearnedPolicy.load(path, deterministic=deterministic)
+
+
+def file_digest(path: str | Path) -> str:
+    """'sha256-' and the SHA-256 of a model file in hex (the first 19 characters are enough for `from_file`)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no model file {path}")
+    return "sha256-" + hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def read_card(model: Any, source: str | Path) -> ModelCard:

@@ -28,5 +28,14 @@ for d in 0.6 1.2 1.8; do
             --total-steps "$total" --out "runs/$name"
         cp "runs/$name/model.zip" "models/$name.zip"
     fi
+    if [[ $level == behaviours && $d == 1.8 && ! -f models/${name}_longer.done ]]; then
+        # added after the first comparison, where this 1.8 model succeeded in 0 of 10 trials: the same model
+        # continued for 3,000,000 more agent-decisions on D = 1.8; the result replaces it in models/
+        .venv/bin/python -m training.train_ppo "${common[@]}" --resume "runs/$name/model.zip" --distance "$d" \
+            --total-steps $((total + 2 * stage)) --out "runs/${name}_longer"
+        cp "runs/${name}_longer/model.zip" "models/$name.zip"
+        echo "runs/${name}_longer: $((total + 2 * stage)) agent-decisions in all" > "models/${name}_longer.done"
+    fi
     previous=(--resume "models/$name.zip")
 done
+

@@ -110,3 +110,19 @@ def test_a_frame_stacked_model_sees_the_same_stacked_input_as_in_training(tmp_pa
         np.testing.assert_array_equal(np.stack([actions[a] for a in env.possible_agents]), expected)
         stacked, *_ = venv.step(expected)
         observations, *_ = env.step(actions)
+
+
+def test_a_digest_pins_the_model_file_of_an_evaluation_spec(tmp_path):
+    from policies.learned import file_digest
+
+    path = saved_model(tmp_path / "m.zip")
+    digest = file_digest(path)[:19]
+    assert digest.startswith("sha256-")
+    spec = PolicySpec("policies.learned.from_file", {"path": str(path), "digest": digest})
+    assert make_policy(spec, seed=0).card.action_level == "wheels"
+    saved_model(path, decision_steps=1, blobs_per_colour=2)  # retrained in place: another file, same path
+    with pytest.raises(ValueError, match=f"the spec's digest is '{digest}'"):
+        make_policy(spec, seed=0)
+    for bad in ("sha256-ab", 123456789012, file_digest(path)[7:19]):  # too short, not text, no prefix
+        with pytest.raises(ValueError, match="at least 12 hex digits"):
+            make_policy(PolicySpec("policies.learned.from_file", {"path": str(path), "digest": bad}), seed=0)
