@@ -116,7 +116,6 @@ class LearnedPolicy:
         self._steps += 1
         return {agent: np.asarray(actions[i], dtype=np.float32) for i, agent in enumerate(self.agents)}
 
-
     def _model_input(self, obs: np.ndarray) -> np.ndarray:
         """The observations as the model saw them in training: stacked like SB3's `VecFrameStack` (zeros before
         the episode's first decision) when its card says so."""
