@@ -48,7 +48,7 @@ def measure(level: str, threads: int) -> list:
     options, decisions = LEVELS[level]
     cfg = TrainConfig(robots=10, distance=(0.6,), action_level=level, reward="shaped", copies=8, batch_size=1024,
                       n_epochs=5, progress=False, torch_threads=threads, **options)
-    torch.set_num_threads(threads)
+    torch.set_num_threads(cfg.torch_threads)
     venv = TimedVecEnv(make_vec_env(cfg, 0.6))
     model = make_model(cfg, venv)
     model.tensorboard_log = None

@@ -62,8 +62,7 @@ class ChainController:
         self.layout = layout or ObservationLayout(ir_count=15, blobs_per_colour=4)
         angles = 2 * np.pi * np.arange(self.layout.ir_count) / self.layout.ir_count
         self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
-        self._front_ir = [i % self.layout.ir_count for i in FRONT_IR]
-        self._front_ir_array = np.array(self._front_ir, dtype=np.int64)
+        self._front_ir = np.array([i % self.layout.ir_count for i in FRONT_IR], dtype=np.int64)
         self._seed = seed
         self.use_kernels = use_kernels
         self._kernel_constants = self._constants()
@@ -110,7 +109,7 @@ class ChainController:
         starts, signs = schemas.search_turn_draws(self._rng, n) if any_search else (_NO_TURN_STARTS, _NO_TURN_SIGNS)
         actions = np.empty((n, ACTION_LAYOUT.size), dtype=np.float32)
         controller_kernels.act(obs, ir_count, k, self.behaviour, self.follow, self.circle_sign, self.turn_steps,
-                               self.turn_sign, starts, signs, self._front_ir_array, self._ir_directions, constants,
+                               self.turn_sign, starts, signs, self._front_ir, self._ir_directions, constants,
                                actions)
         return actions
 

@@ -39,13 +39,13 @@ class ModelCard:
     def __post_init__(self) -> None:
         if self.action_level not in ACTION_LEVELS:
             raise ValueError(f"action_level {self.action_level!r} is not one of {ACTION_LEVELS}")
-        if self.action_level == "wheels" and self.decision_steps != 1:
-            raise ValueError(f"decision_steps = {self.decision_steps!r}: only the behaviours level decides less "
-                             "often than every control step")
         for name in ("ir_count", "blobs_per_colour", "decision_steps", "frame_stack"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"model card {name} = {value!r} must be a positive int")
+        if self.action_level == "wheels" and self.decision_steps != 1:
+            raise ValueError(f"decision_steps = {self.decision_steps!r}: only the behaviours level decides less "
+                             "often than every control step")
 
     @property
     def layout(self) -> ObservationLayout:
@@ -137,9 +137,10 @@ def from_file(seed: int | None = None, path: str = "", digest: str = "", determi
 
     `digest`, 'sha256-' and a prefix (12 hex digits or more) of the file's SHA-256 (`file_digest`), pins the model:
     a results DB keys trials by the spec, so without it a retrained file at the same path would reuse the old
-    model's trials; with it the spec changes with the file, and a file that no longer matches is refused. Sets torch's CPU threads
-    for the process: sweep workers run side by side, one per core, and torch's default of one thread per core in
-    each would oversubscribe the cores."""
+    model's trials; with it the spec changes with the file, and a file that no longer matches is refused.
+
+    Sets torch's CPU threads for the process: sweep workers run side by side, one per core, and torch's default of
+    one thread per core in each would oversubscribe the cores."""
     import torch
 
     if digest:

@@ -96,7 +96,7 @@ def search_turn_draws(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.
     return starts, _SIGNS[rng.integers(0, 2, size=n)]  # the draws of rng.choice([-1.0, 1.0]), without its overhead
 
 
-def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int], turn_steps: np.ndarray,
+def search_walk(p: Perception, walking: np.ndarray, front_ir: list[int] | np.ndarray, turn_steps: np.ndarray,
                 turn_sign: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Random walk of the `walking` robots: straight ahead; on an obstacle in front, turn on the spot for a random
     while (updates `turn_steps` and `turn_sign` in place)."""
