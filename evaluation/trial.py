@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
@@ -16,13 +19,37 @@ from evaluation.setups import TIME_LIMIT, Setup
 
 BEHAVIOURS = ("search", "explore", "chain", "finished")
 POLICY_SEED_STREAM = 0x5EED  # separates the policy's seed from the env's, which derive from the same trial seed
-MEASURES_VERSION = 1
-"""Bumped whenever a change here or in `measures` changes what a trial records (it is part of every stored key)."""
+_ROOT = Path(__file__).resolve().parent.parent
+TRIAL_CODE = ("chainenv", "policies", "evaluation/trial.py", "evaluation/measures.py", "evaluation/policies.py",
+              "evaluation/setups.py")
+"""The sources that decide what a trial records: the env, the policies, the trial loop and its measures."""
+
+
+def source_digest(root: Path) -> str:
+    """SHA-256 (first 12 hex digits) over the paths and bytes of every `TRIAL_CODE` source under `root`, sorted.
+
+    Any edit to the env, a controller or the measures changes it, so trials of two versions of the code never
+    share a key and a sweep or report refuses to mix them. A learned model is pinned by its own file digest in its
+    spec (`policies.learned`)."""
+    files: list[Path] = []
+    for entry in TRIAL_CODE:
+        path = root / entry
+        files += sorted(path.rglob("*.py")) if path.is_dir() else [path]
+    digest = hashlib.sha256()
+    for path in sorted(files):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:12]
+
+
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """`source_digest` of the code this process runs (computed once: the code it imported at start)."""
+    return source_digest(_ROOT)
 
 
 def code_version() -> str:
-    """The version stored with every trial: the env package's and the measures'."""
-    return f"chainenv-{chainenv.__version__}/measures-{MEASURES_VERSION}"
+    """The version stored with every trial: the package's version and the digest of the code that ran it."""
+    return f"chainenv-{chainenv.__version__}/code-{code_digest()}"
 
 
 @dataclass(frozen=True)

@@ -74,3 +74,27 @@ def test_registry_errors_are_clear_and_defaults_join_the_key():
     spec = resolve_spec(PolicySpec("reference", {"p_explore_to_chain": 1}))
     assert spec.params == {"p_explore_to_chain": 1.0, "p_chain_to_explore": 2.0**-8}
     assert isinstance(spec.params["p_explore_to_chain"], float)
+
+
+def test_the_code_version_follows_the_sources_that_make_a_trial(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    from evaluation.trial import TRIAL_CODE, code_version, source_digest
+
+    root = Path(__file__).resolve().parent.parent
+    for entry in TRIAL_CODE:
+        source, copy = root / entry, tmp_path / entry
+        if source.is_dir():
+            shutil.copytree(source, copy, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            copy.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(source, copy)
+    assert code_version().endswith(f"/code-{source_digest(tmp_path)}"), "the copy is the code this process runs"
+    before = source_digest(tmp_path)
+    controller = tmp_path / "policies" / "controller.py"
+    controller.write_text(controller.read_text().replace("REACHED = 0.35", "REACHED = 0.36"))
+    changed = source_digest(tmp_path)
+    assert changed != before, "a controller change must change every trial's key"
+    (tmp_path / "evaluation" / "measures.py").write_text("# another measure\n")
+    assert source_digest(tmp_path) not in (before, changed)
