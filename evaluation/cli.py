@@ -1,4 +1,4 @@
-"""The command line: `python -m evaluation {sweep, report, compare, export}`; bad arguments name the argument."""
+"""The command line: `python -m evaluation {sweep, report, compare, failures, export}`; bad arguments name the argument."""
 
 from __future__ import annotations
 
@@ -116,6 +116,13 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", required=True, type=Path)
     compare.add_argument("--db", type=Path, help="results DB (default: OUT/compare.db)")
     _runner_args(compare)
+    failures = sub.add_parser("failures", help="rerun trials and classify why their paths broke (resumes)")
+    failures.add_argument("--policy", type=policy_arg, default=PolicySpec("reference"), metavar="SPEC")
+    failures.add_argument("--setups", nargs="+", type=setup_arg, required=True, metavar="NxD")
+    failures.add_argument("--seeds", type=seeds_arg, required=True)
+    failures.add_argument("--time-limit", type=positive(float), default=10_000.0)
+    failures.add_argument("--out", required=True, type=Path, help="folder: failures.jsonl (resumed) and failures.md")
+    failures.add_argument("--workers", type=positive(int), help="worker processes (default: one per core)")
     export = sub.add_parser("export", help="trials and samples to CSV or Parquet")
     export.add_argument("db", type=Path)
     export.add_argument("--csv", type=Path, metavar="PATH")
@@ -166,6 +173,11 @@ def main(argv: list[str] | None = None) -> int:
 
             for path in run_compare(args.policies, args.setups, args.seeds, args.out, args.time_limit, args.db,
                                     args.workers, _backend(args), progress=not args.no_progress):
+                print(path)
+        elif args.command == "failures":
+            from evaluation.failure_report import run_failures
+
+            for path in run_failures(args.policy, args.setups, args.seeds, args.time_limit, args.out, args.workers):
                 print(path)
         else:
             _export(parser, args)

@@ -8,7 +8,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -94,8 +94,12 @@ def default_policy_seed(seed: int) -> int:
 
 def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed: int | None = None,
               time_limit: float | None = None, sample_times: Iterable[float] | None = None,
-              config_overrides: dict[str, Any] | None = None) -> TrialResult:
-    """Run `policy` (a spec, or a ready object) on `setup` with env seed `seed`; sample measures at `sample_times`."""
+              config_overrides: dict[str, Any] | None = None,
+              observer: Callable[[chainenv.ChainEnv, Policy], None] | None = None) -> TrialResult:
+    """Run `policy` (a spec, or a ready object) on `setup` with env seed `seed`; sample measures at `sample_times`.
+
+    `observer(env, policy)`, if given, is called after reset and after every step (for diagnostics that read the
+    world, such as `evaluation.failures`); it must not change either."""
     start = time.perf_counter()
     time_limit = TIME_LIMIT if time_limit is None else float(time_limit)
     if not (0 < time_limit < math.inf):
@@ -115,6 +119,8 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
     terminated = False
     step = 0
     while True:
+        if observer is not None:
+            observer(env, policy)
         if grid is not None:
             grid.update(env.world_state)
             if step in sample_steps:
