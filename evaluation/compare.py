@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from evaluation.figures import save  # noqa: E402
+from evaluation.measures import TOLERATED_BREAK  # noqa: E402
 from evaluation.policies import PolicySpec  # noqa: E402
 from evaluation.setups import Setup  # noqa: E402
 from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
@@ -45,18 +46,20 @@ def _summarise(cells: list[Cell], by_key: dict[str, dict]) -> dict[tuple[str, st
     table: dict[tuple[str, str], dict] = {}
     for cell in cells:
         entry = table.setdefault((cell.policy.label, cell.setup.label), {"n": 0, "successes": 0, "failed": 0,
-                                                                          "times": []})
+                                                                          "times": [], "tolerant": 0})
         row = by_key.get(cell.key(version).text)
         if row is None or row["status"] != "ok":
             entry["failed"] += 1
             continue
         entry["n"] += 1
+        entry["tolerant"] += bool(row.get("tolerant_success"))
         if row["success"]:
             entry["successes"] += 1
             entry["times"].append(float(row["completion_time"]))
     for entry in table.values():
         entry["rate"] = entry["successes"] / entry["n"] if entry["n"] else math.nan
         entry["rate_ci"] = wilson_interval(entry["successes"], entry["n"])
+        entry["tolerant_ci"] = wilson_interval(entry["tolerant"], entry["n"])
         entry["median"] = float(np.median(entry["times"])) if entry["times"] else math.nan
         entry["median_ci"] = bootstrap_median_interval(entry["times"])
     return table
@@ -66,14 +69,16 @@ def _markdown(table: dict[tuple[str, str], dict], time_limit: float) -> str:
     lines = [f"# Policy comparison (time limit {time_limit:,.0f} s)", "",
              "Success rate with 95 % Wilson interval; median completion time of the successful trials with 95 % "
              "bootstrap interval (simulated seconds).", "",
-             "| setup (N x D) | policy | trials | success | median completion (s) | failed cells |",
-             "|---|---|---|---|---|---|"]
+             f"| setup (N x D) | policy | trials | success | median completion (s) | failed cells | success, tolerant "
+             f"path test (breaks <= {TOLERATED_BREAK:g} s ignored) |", "|---|---|---|---|---|---|---|"]
     for (policy, setup), e in sorted(table.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         lo, hi = e["rate_ci"]
         rate = "—" if not e["n"] else f"{100 * e['rate']:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
         m_lo, m_hi = e["median_ci"]
         median = "—" if math.isnan(e["median"]) else f"{e['median']:,.0f} [{m_lo:,.0f}, {m_hi:,.0f}]"
-        lines.append(f"| {setup} | {policy} | {e['n']} | {rate} | {median} | {e['failed']} |")
+        t_lo, t_hi = e["tolerant_ci"]
+        tolerant = "—" if not e["n"] else f"{100 * e['tolerant'] / e['n']:.0f} % [{100 * t_lo:.0f}, {100 * t_hi:.0f}]"
+        lines.append(f"| {setup} | {policy} | {e['n']} | {rate} | {median} | {e['failed']} | {tolerant} |")
     return "\n".join(lines) + "\n"
 
 

@@ -29,12 +29,12 @@ import numpy as np
 
 import chainenv
 from chainenv.path import chain_links
+from evaluation.measures import TOLERATED_BREAK as RESTORED_WITHIN  # a break this short is a flicker
 from evaluation.policies import Policy
 
 BREAK_CLASSES = ("tail left", "finished lost", "member left", "led changed", "gap edge", "link stretched", "other")
 CHAIN_BEHAVIOUR, EXPLORE_BEHAVIOUR, FINISHED_BEHAVIOUR = 2, 1, 3  # evaluation.trial.BEHAVIOURS order
 CROWD_RADIUS = 0.45  # metres from the prey centre: within reach of a robot at the path's end (0.46 m)
-RESTORED_WITHIN = 1.0  # seconds: a break this short is a flicker (the declared tolerant path test)
 
 
 @dataclass

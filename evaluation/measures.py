@@ -3,6 +3,9 @@
 - Exploration rate: the share of the arena's cells (at most 5 cm square) whose centre has, at some step so far, been
   within the red (prey) perception range of a robot that shows an LED. Policy-agnostic like the path test: for the
   reference controller the lit robots are the chain members and finished robots (paper, Fig. 6a).
+- Tolerant success (issue 11, declared before any validation run): the paper's "a connection to the prey kept for
+  at least 100 s" with breaks of the path of at most `TOLERATED_BREAK` ignored; the strict test of the env
+  (a path at every control step) stays the default, and every result is reported under both.
 - Longest chain: robots and reach (metres from the nest centre to its farthest member) of the longest nest-rooted
   chain, and the number of chains leaving the nest, all from `chainenv.analyse_chains`.
 """
@@ -15,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from chainenv import ChainAnalysis, ChainEnvConfig, Led, WorldState
+from chainenv.env import SUCCESS_TOLERANCE
 
 MAX_CELL_SIZE = 0.05  # metres (SPEC 6)
+TOLERATED_BREAK = 1.0  # seconds without a path that the tolerant path test ignores (8 control steps)
 
 
 class ExplorationGrid:
@@ -106,3 +111,26 @@ def behaviour_counts(behaviours: np.ndarray | None, n_kinds: int = 4) -> tuple[i
     if np.any((values < 0) | (values >= n_kinds)):
         raise ValueError(f"policy-reported behaviours must lie in 0..{n_kinds - 1}, got {sorted(set(values.tolist()))}")
     return tuple(int(c) for c in np.bincount(values, minlength=n_kinds))
+
+
+class TolerantHold:
+    """The tolerant path test: `completion_time` is set once some path has held `success_hold_time`, counting
+    stretches without a path of at most `tolerated_break` seconds as held. With `tolerated_break=0` it is the
+    env's strict test."""
+
+    def __init__(self, config: ChainEnvConfig, tolerated_break: float = TOLERATED_BREAK) -> None:
+        self._hold = config.success_hold_time
+        self._longest_step = tolerated_break + config.control_dt + SUCCESS_TOLERANCE  # from one path step to the next
+        self._since: float | None = None
+        self._last = -math.inf
+        self.completion_time: float | None = None
+
+    def update(self, time: float, has_path: bool) -> None:
+        """Feed the state of one control step (times in increasing order)."""
+        if self.completion_time is not None or not has_path:
+            return
+        if self._since is None or time - self._last > self._longest_step:
+            self._since = time
+        self._last = time
+        if time - self._since >= self._hold - SUCCESS_TOLERANCE:
+            self.completion_time = self._since

@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from evaluation.setups import FIG6_SETS, PAPER_SETUPS, PARAMETER_GRID, TRIALS, Setup, prob_label
-from evaluation.stats import Group, best_groups
+from evaluation.stats import Group, best_groups, wilson_interval
 
 PAPER_MAX_SUCCESS = {Setup(10, 3.0): 0.77, Setup(15, 3.0): 0.91, Setup(20, 3.0): 0.94}
 """Best success rates the text gives; every other setup reaches at least 97 %."""
@@ -156,8 +156,18 @@ def _partial(found: int, wanted: int) -> str:
 
 def format_rate(g: Group) -> str:
     """'97 % [91, 99]' — a success rate with its Wilson interval."""
-    lo, hi = g.rate_interval
-    return f"{100 * g.rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
+    return _rate_text(g.successes, g.n)
+
+
+def format_tolerant_rate(g: Group) -> str:
+    """The success rate under the tolerant path test, or '—' where the trials were not measured so."""
+    return "—" if g.tolerant_successes is None else _rate_text(g.tolerant_successes, g.n)
+
+
+def _rate_text(successes: int, n: int) -> str:
+    lo, hi = wilson_interval(successes, n)
+    rate = successes / n if n else math.nan
+    return f"{100 * rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
 
 
 def format_seconds(value: float) -> str:

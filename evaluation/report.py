@@ -7,7 +7,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 from evaluation import figures
-from evaluation.paper import fig6_rows, fig7_rows, format_rate, format_seconds, setup_rows
+from evaluation.paper import fig6_rows, fig7_rows, format_rate, format_seconds, format_tolerant_rate, setup_rows
 from evaluation.presets import FIG6_SETUP
 from evaluation.setups import FIG6_SETS, PAPER_SETUPS, prob_label
 from evaluation.stats import PAIR_KEYS, Group, best_groups, group_trials
@@ -74,12 +74,13 @@ def _markdown(db: str | Path, policy: str | None, all_rows: list[dict], rows: li
         pngs = [p for p in paths if p.suffix == ".png"]
         lines.append(f"- {title}: " + (f"![{title}]({pngs[0].name})" if pngs else "skipped: no data in this DB"))
     lines += ["", "## Best pairs per setup (Fig. 5 order: success rate, then median completion time)", "",
-              "| setup (N x D) | rank | P(e→c) | P(c→e) | success | median completion (s) | trials |",
-              "|---|---|---|---|---|---|---|"]
+              "| setup (N x D) | rank | P(e→c) | P(c→e) | success | median completion (s) | trials | "
+              "success, tolerant path test |", "|---|---|---|---|---|---|---|---|"]
     for setup in figures.prey_setups(groups):
         for rank, g in enumerate(best_groups(groups, setup), start=1):
             lines.append(f"| {setup.label} | {rank} | {prob_label(g.pair[0])} | {prob_label(g.pair[1])} | "
-                         f"{format_rate(g)} | {format_seconds(g.median_completion)} | {g.n} |")
+                         f"{format_rate(g)} | {format_seconds(g.median_completion)} | {g.n} | "
+                         f"{format_tolerant_rate(g)} |")
     lines += ["", "## Paper (section 5.2) vs ours, setup by setup", "", "| setup | paper | ours | agreement |",
               "|---|---|---|---|"]
     lines += [f"| {' | '.join(row)} |" for row in setup_rows(groups)]

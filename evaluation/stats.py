@@ -50,6 +50,7 @@ class Group:
     n: int
     successes: int
     completion_times: tuple[float, ...]  # of the successful trials
+    tolerant_successes: int | None = None  # under the tolerant path test; None if a trial was not measured so
 
     @property
     def rate(self) -> float:
@@ -87,7 +88,10 @@ def group_trials(rows: list[dict[str, Any]]) -> list[Group]:
     groups = []
     for (policy, params, n_robots, d, limit), members in sorted(buckets.items(), key=lambda kv: _sort_key(kv[0])):
         times = tuple(float(r["completion_time"]) for r in members if r["success"])
-        groups.append(Group(policy, json.loads(params), Setup(n_robots, d), limit, len(members), len(times), times))
+        tolerant = [r.get("tolerant_success") for r in members]
+        tolerant_successes = None if None in tolerant else sum(tolerant)
+        groups.append(Group(policy, json.loads(params), Setup(n_robots, d), limit, len(members), len(times), times,
+                            tolerant_successes))
     return groups
 
 

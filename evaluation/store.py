@@ -17,7 +17,9 @@ from typing import Any, Callable, Iterable, TypeVar
 from evaluation.setups import Setup
 from evaluation.trial import BEHAVIOURS, Sample, TrialResult
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2 added the tolerant path test's columns; a version-1 file is upgraded in place on open (its rows get NULL)."""
+_ADDED_IN_2 = ("tolerant_success INTEGER", "tolerant_completion_time REAL")
 KEY_COLUMNS = ("policy", "params", "n_robots", "prey_distance", "seed", "policy_seed", "time_limit", "config",
                "code_version")
 WALL_CLOCK_COLUMNS = ("id", "wall_time", "finished_at")
@@ -33,7 +35,8 @@ CREATE TABLE IF NOT EXISTS trials (
     code_version TEXT NOT NULL,
     status TEXT NOT NULL CHECK (status IN ('ok', 'failed')), error TEXT,
     success INTEGER, completion_time REAL, first_path_time REAL, path_robots TEXT, steps INTEGER, sim_time REAL,
-    behaviour_source TEXT, wall_time REAL, finished_at TEXT NOT NULL DEFAULT (datetime('now'))
+    behaviour_source TEXT, wall_time REAL, finished_at TEXT NOT NULL DEFAULT (datetime('now')),
+    {", ".join(_ADDED_IN_2)}
 );
 CREATE TABLE IF NOT EXISTS samples (
     trial_id INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
@@ -118,12 +121,21 @@ class Store:
         if "meta" in tables:
             row = self._db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone()
             found = None if row is None else row[0]
+            if found == "1":
+                self._upgrade_from_1()
+                return
             if found != str(SCHEMA_VERSION):
                 raise StoreError(f"{self.path} has results schema version {found}, this code reads and writes "
                                  f"version {SCHEMA_VERSION}; use a new --db file or the code that wrote it")
             return
         self._db.executescript(f"BEGIN; {_SCHEMA} INSERT INTO meta VALUES ('schema_version', '{SCHEMA_VERSION}'); "
                                "COMMIT;")
+
+    def _upgrade_from_1(self) -> None:
+        """Add version 2's columns to a version-1 file, in one transaction (its trials keep NULL there)."""
+        added = "; ".join(f"ALTER TABLE trials ADD COLUMN {column}" for column in _ADDED_IN_2)
+        self._db.executescript(f"BEGIN; {added}; UPDATE meta SET value = '{SCHEMA_VERSION}' "
+                               "WHERE name = 'schema_version'; COMMIT;")
 
     def close(self) -> None:
         self._db.close()
@@ -160,7 +172,8 @@ class Store:
                "completion_time": result.completion_time, "first_path_time": result.first_path_time,
                "path_robots": None if result.path_robots is None else json.dumps(result.path_robots),
                "steps": result.steps, "sim_time": result.sim_time, "behaviour_source": behaviour_source,
-               "wall_time": result.wall_time}
+               "wall_time": result.wall_time, "tolerant_success": int(result.tolerant_success),
+               "tolerant_completion_time": result.tolerant_completion_time}
         with self._transaction():
             trial_id = self._replace(row)
             self._db.executemany(

@@ -13,7 +13,7 @@ from typing import Any, Callable, Iterable
 import numpy as np
 
 import chainenv
-from evaluation.measures import ExplorationGrid, behaviour_counts, chain_measures
+from evaluation.measures import ExplorationGrid, TolerantHold, behaviour_counts, chain_measures
 from evaluation.policies import Policy, PolicySpec, make_policy
 from evaluation.setups import TIME_LIMIT, Setup
 
@@ -80,6 +80,12 @@ class TrialResult:
     sim_time: float
     samples: tuple[Sample, ...] = ()  # instants the trial reached (it stops at success)
     wall_time: float = 0.0
+    tolerant_completion_time: float | None = None  # under the tolerant path test (`measures.TolerantHold`)
+
+    @property
+    def tolerant_success(self) -> bool:
+        """Success under the tolerant path test (implied by strict success)."""
+        return self.tolerant_completion_time is not None
 
     @property
     def normalised_completion_time(self) -> float | None:
@@ -115,6 +121,7 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
     observations, infos = env.reset(seed=seed)
     policy.reset(list(env.possible_agents), policy_seed)
     grid = ExplorationGrid(config) if sample_steps else None
+    tolerant = TolerantHold(config)
     samples: list[Sample] = []
     terminated = False
     step = 0
@@ -125,6 +132,7 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
             grid.update(env.world_state)
             if step in sample_steps:
                 samples.append(_sample(sample_steps[step], grid, env, policy))
+        tolerant.update(env.world_state.time, env.chain_analysis.has_path)
         if not env.agents:
             break
         observations, _, terminations, _, infos = env.step(policy.act(observations))
@@ -136,7 +144,7 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
                        first_path_time=info["first_path_time"],
                        path_robots=tuple(int(r) for r in info["path_robots"]) if terminated else None,
                        steps=step, sim_time=round(step * config.control_dt, 9), samples=tuple(samples),
-                       wall_time=time.perf_counter() - start)
+                       wall_time=time.perf_counter() - start, tolerant_completion_time=tolerant.completion_time)
 
 
 def _sample_steps(times: Iterable[float], dt: float, time_limit: float) -> dict[int, float]:

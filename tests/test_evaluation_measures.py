@@ -83,3 +83,32 @@ def test_behaviour_counts():
     assert behaviour_counts(None) is None
     with pytest.raises(ValueError, match="0..3"):
         behaviour_counts(np.array([0, 4]))
+
+
+def _hold_times(has_path, tolerated_break, config):
+    from evaluation.measures import TolerantHold
+
+    hold = TolerantHold(config, tolerated_break)
+    for step, flag in enumerate(has_path):
+        hold.update(round(step * config.control_dt, 9), flag)
+    return hold.completion_time
+
+
+def test_the_tolerant_hold_ignores_breaks_up_to_its_limit_and_no_longer():
+    import chainenv
+
+    config = chainenv.make_config(success_hold_time=1.2)  # 10 control steps
+    path = [False] * 3 + [True] * 6 + [False] * 8 + [True] * 6  # held 6 steps, 8 steps (0.96 s) gone, 6 more
+    assert _hold_times(path, 0.0, config) is None, "the strict test needs 10 steps without a break"
+    assert _hold_times(path, 1.0, config) == pytest.approx(3 * 0.12), "a 0.96 s break is ignored"
+    longer = [False] * 3 + [True] * 6 + [False] * 9 + [True] * 12  # 9 steps (1.08 s) gone: the hold restarts
+    assert _hold_times(longer, 1.0, config) == pytest.approx(18 * 0.12)
+    assert _hold_times([True] * 11, 0.0, config) == 0.0
+
+
+def test_a_trial_records_the_tolerant_test_beside_the_strict_one():
+    from evaluation import PolicySpec, Setup, run_trial
+
+    result = run_trial(PolicySpec("reference"), Setup(10, 0.6), seed=1, time_limit=600.0)
+    assert result.success and result.tolerant_success
+    assert result.tolerant_completion_time <= result.completion_time

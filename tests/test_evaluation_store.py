@@ -1,6 +1,7 @@
 """The results DB: committed rows, skip of finished keys, failed cells, schema checks, CSV and Parquet export."""
 
 import csv
+import dataclasses
 import sqlite3
 
 import pytest
@@ -44,7 +45,7 @@ def test_another_schema_version_is_refused(tmp_path):
     Store(path).close()
     with sqlite3.connect(path) as db:
         db.execute("UPDATE meta SET value='0' WHERE name='schema_version'")
-    with pytest.raises(StoreError, match="schema version 0.*version 1"):
+    with pytest.raises(StoreError, match="schema version 0.*version 2"):
         Store(path)
 
 
@@ -70,3 +71,23 @@ def test_export_csv_and_parquet(tmp_path):
     pq = pytest.importorskip("pyarrow.parquet", reason="pyarrow is optional: Parquet export needs it")
     trials_pq, samples_pq = export_parquet(tmp_path / "r.db", tmp_path / "out.parquet")
     assert pq.read_table(trials_pq).num_rows == 1 and pq.read_table(samples_pq).num_rows == 2
+
+
+def test_a_version_1_file_is_upgraded_in_place_and_keeps_its_rows(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    old = tmp_path / "v1.db"
+    shutil.copy(Path(__file__).resolve().parent.parent / "results" / "controller_n10.db", old)
+    with sqlite3.connect(old) as db:
+        assert db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone() == ("1",)
+        before = db.execute("SELECT key, success, completion_time FROM trials ORDER BY key").fetchall()
+    with Store(old) as store:
+        rows = store.trials()
+        assert [(r["key"], r["success"], r["completion_time"]) for r in rows] == before
+        assert all(r["tolerant_success"] is None for r in rows), "version-1 trials were not measured tolerantly"
+        store.add_result(CELL.key("v2"), dataclasses.replace(RESULT, tolerant_completion_time=3.0))
+        (new,) = store.trials("key = ?", [CELL.key("v2").text])
+        assert (new["tolerant_success"], new["tolerant_completion_time"]) == (1, 3.0)
+    with sqlite3.connect(old) as db:
+        assert db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone() == ("2",)
