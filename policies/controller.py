@@ -108,7 +108,8 @@ class ChainController:
                                                    join_draw, leave_draw, constants)
         starts, signs = schemas.search_turn_draws(self._rng, n) if any_search else (_NO_TURN_STARTS, _NO_TURN_SIGNS)
         actions = np.empty((n, ACTION_LAYOUT.size), dtype=np.float32)
-        controller_kernels.act(obs, ir_count, k, self.behaviour, self.follow, self.circle_sign, self.turn_steps,
+        controller_kernels.act(obs, ir_count, k, self.behaviour, self.follow, self.homeward, self.circle_sign,
+                               self.turn_steps,
                                self.turn_sign, starts, signs, self._front_ir, self._ir_directions, constants,
                                actions)
         return actions
@@ -161,7 +162,9 @@ class ChainController:
         lost = explore & ~p.sees_chain
         self._become(lost, SEARCH)
         explore = explore & ~lost
-        prey_seen = p.seen[:, RED]
+        # "In case a robot becomes an explorer by leaving a chain, it moves back to the nest from where it can then
+        # start to follow a different chain" (paper 4): a homeward explorer ignores the prey until it is back.
+        prey_seen = p.seen[:, RED] & ~self.homeward
         finish = explore & prey_seen & (p.distance[:, RED] < PREY_FINISH_DISTANCE)
         self._become(finish, FINISHED)
         # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer heads for it and joins as the
@@ -227,9 +230,10 @@ class ChainController:
 
     def _explore(self, p: Perception) -> np.ndarray:
         """Pass round the followed chain member at chain spacing, outward to the tail or homeward to the nest;
-        head for a prey in view (to finish next to it)."""
+        an outward explorer heads for a prey in view (to finish next to it), a homeward one moves back to the nest."""
         along = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign)
-        return np.where(p.seen[:, RED, None], schemas.approach(p.direction[:, RED]), along)
+        to_prey = p.seen[:, RED] & ~self.homeward
+        return np.where(to_prey[:, None], schemas.approach(p.direction[:, RED]), along)
 
     def _chain(self, p: Perception) -> np.ndarray:
         """Hold chain spacing to the previous neighbour, align with a successor, lean a tail towards the prey."""

@@ -131,8 +131,8 @@ def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviou
                         homeward: np.ndarray, nearest_chain: int, join_draw: float, p_join: float,
                         prey_finish: float, reached_below: float, nest_arrival: float, chain_spacing: float) -> None:
     """One explorer that sees a chain colour: finish, join at the prey, go on along the chain, join at the tail,
-    or arrive at the nest (`ChainController._explore_transitions`)."""
-    if _sees(obs, i, ir_count, k, RED):
+    or arrive at the nest (`ChainController._explore_transitions`). A homeward explorer ignores the prey."""
+    if not homeward[i] and _sees(obs, i, ir_count, k, RED):
         if _nearest(obs, i, ir_count, k, RED, 2) < prey_finish:
             behaviour[i] = FINISHED
             return
@@ -171,7 +171,7 @@ def _chain_count(obs: np.ndarray, i: int, ir_count: int, k: int) -> int:
 
 
 @_jit
-def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
+def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray, homeward: np.ndarray,
         circle_sign: np.ndarray, turn_steps: np.ndarray, turn_sign: np.ndarray, turn_starts: np.ndarray,
         turn_signs: np.ndarray, front_ir: np.ndarray, ir_directions: np.ndarray, c: np.ndarray,
         actions: np.ndarray) -> None:
@@ -184,7 +184,7 @@ def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: n
         if b == SEARCH:
             x, y = _search_walk(obs, i, turn_steps, turn_sign, turn_starts, turn_signs, front_ir, c[OBSTACLE_IR])
         elif b == EXPLORE:
-            x, y = _explore(obs, i, ir_count, k, f, circle_sign[i], c[CHAIN_SPACING])
+            x, y = _explore(obs, i, ir_count, k, f, homeward[i], circle_sign[i], c[CHAIN_SPACING])
         elif b == CHAIN:
             x, y = _hold_chain(obs, i, ir_count, k, f, c)
         else:
@@ -223,10 +223,10 @@ def _search_walk(obs: np.ndarray, i: int, turn_steps: np.ndarray, turn_sign: np.
 
 
 @_jit
-def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, sign: float,
+def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, homeward: bool, sign: float,
              chain_spacing: float) -> tuple[float, float]:
-    """Towards a prey in view, else `schemas.circle_around` the followed member."""
-    if _sees(obs, i, ir_count, k, RED):
+    """Outward: towards a prey in view, else `schemas.circle_around` the followed member; homeward: always round it."""
+    if not homeward and _sees(obs, i, ir_count, k, RED):
         return 1.0 * _nearest(obs, i, ir_count, k, RED, 0), 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
     dx = _nearest(obs, i, ir_count, k, f, 0)
     dy = _nearest(obs, i, ir_count, k, f, 1)

@@ -116,6 +116,40 @@ def test_explorer_that_sees_the_prey_closer_than_030_finishes():
     assert led_of(actions["robot_0"]) == Led.GREEN  # the colour after the nest's blue
 
 
+def explorer(homeward, use_kernels):
+    """A one-robot controller whose robot explores along a green member, outward or homeward."""
+    c = ChainController(0.0, 0.0, seed=0, use_kernels=use_kernels)
+    c.reset(["robot_0"], seed=0)
+    c.behaviour[:] = Behaviour.EXPLORE
+    c.follow[:] = Led.GREEN
+    c.homeward[:] = homeward
+    c.circle_sign[:] = 1.0  # counter-clockwise round the member
+    return c
+
+
+def beside_green_member(prey=None):
+    """Robot 0 at 0.28 m from a green member, far from the nest, facing -y (its orbit: ahead, the prey on the line
+    beyond: to its left)."""
+    return robot_0_sees(placed_state([[1.28, 0.0], [1.0, 0.0]], leds=[Led.OFF, Led.GREEN], prey=prey,
+                                     headings=[-np.pi / 2, 0.0], **NO_NOISE))
+
+
+@pytest.mark.parametrize("use_kernels", [True, False])
+def test_an_explorer_that_left_a_chain_moves_back_to_the_nest_past_a_prey_in_view(use_kernels):
+    # paper 4: "In case a robot becomes an explorer by leaving a chain, it moves back to the nest"
+    near = beside_green_member(prey=(1.5, 0.0))  # prey centre 0.22 m away
+    outward, homeward = explorer(False, use_kernels), explorer(True, use_kernels)
+    outward.act(near)
+    assert outward.behaviours[0] == Behaviour.FINISHED, "an outward explorer finishes next to the prey"
+    for _ in range(3):
+        assert led_of(homeward.act(near)["robot_0"]) == Led.OFF
+    assert homeward.behaviours[0] == Behaviour.EXPLORE and homeward.homeward[0], "no finish on the way home"
+    with_prey, no_prey = beside_green_member(prey=(1.65, 0.0)), beside_green_member()  # 0.37 m: no finish
+    for is_homeward in (False, True):
+        moves = [explorer(is_homeward, use_kernels).act(obs)["robot_0"] for obs in (with_prey, no_prey)]
+        assert np.array_equal(*moves) == is_homeward, "only an outward explorer turns to the prey"
+
+
 def test_misaligned_member_aligns_and_the_angle_grows():
     # nest, robot 0 (green) at 0.3 m, robot 1 (yellow) bent back at 90 degrees: robot 0 must open the angle
     positions = np.array([[0.3, 0.0], [0.35, 0.3]])  # 99.5 degrees at robot 0; robot 1 cannot see the nest
