@@ -1,4 +1,4 @@
-"""The command line: `python -m evaluation {sweep, report, compare, failures, export}`; bad arguments name the argument."""
+"""The command line: `python -m evaluation {sweep, report, compare, failures, paired, export}`; bad arguments name the argument."""
 
 from __future__ import annotations
 
@@ -123,6 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     failures.add_argument("--time-limit", type=positive(float), default=10_000.0)
     failures.add_argument("--out", required=True, type=Path, help="folder: failures.jsonl (resumed) and failures.md")
     failures.add_argument("--workers", type=positive(int), help="worker processes (default: one per core)")
+    paired = sub.add_parser("paired", help="paired before/after comparison of two `failures` runs (same seeds)")
+    paired.add_argument("before", type=Path, help="failures.jsonl of the run before the change")
+    paired.add_argument("after", type=Path, help="failures.jsonl of the run after it")
+    paired.add_argument("--out", type=Path, help="also write the Markdown table here")
     export = sub.add_parser("export", help="trials and samples to CSV or Parquet")
     export.add_argument("db", type=Path)
     export.add_argument("--csv", type=Path, metavar="PATH")
@@ -179,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
 
             for path in run_failures(args.policy, args.setups, args.seeds, args.time_limit, args.out, args.workers):
                 print(path)
+        elif args.command == "paired":
+            _paired(parser, args)
         else:
             _export(parser, args)
     except (StoreError, PolicyUnavailable, SweepError, RuntimeError) as error:
@@ -188,6 +194,20 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted: every finished trial is stored; rerun the same command to resume", file=sys.stderr)
         return 130
     return 0
+
+
+def _paired(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    from evaluation.paired import markdown
+
+    for name in ("before", "after"):
+        if not getattr(args, name).is_file():
+            parser.error(f"argument {name}: {getattr(args, name)} is not a file")
+    text = markdown(args.before, args.after)
+    if args.out:
+        tmp = args.out.with_name(args.out.name + ".tmp")
+        tmp.write_text(text)
+        tmp.replace(args.out)
+    print(text, end="")
 
 
 def _export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:

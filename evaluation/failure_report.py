@@ -31,6 +31,8 @@ def trace_trial(policy: PolicySpec, setup: Setup, seed: int, time_limit: float) 
     return {"key": _key(policy, setup, seed, time_limit), "setup": setup.label, "seed": seed,
             "success": result.success, "completion_time": result.completion_time,
             "first_path_time": result.first_path_time, "steps": result.steps,
+            "tolerant_success": result.tolerant_success,
+            "tolerant_completion_time": result.tolerant_completion_time,
             "path_steps": failures.path_steps, "max_reach": failures.max_reach,
             "max_chain_robots": failures.max_chain_robots, "mean_chains": failures.mean_chains,
             "multi_chain_share": failures.multi_chain_share,
