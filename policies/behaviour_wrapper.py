@@ -19,6 +19,7 @@ from pettingzoo.utils import BaseParallelWrapper
 from chainenv.layout import Led, ObservationLayout, make_actions, next_led
 from policies import schemas
 from policies.controller import FRONT_IR, REACHED, previous_led
+from policies.params import DEFAULT_PARAMS
 from policies.perception import RED, Perception
 
 EXECUTOR_SEED_STREAM = 0xBE4A  # separates the executor's draws from the env's when both come from one seed
@@ -62,7 +63,8 @@ class BehaviourExecutor:
             raise ValueError(f"expected {len(self.follow)} primitives in 0..{len(Primitive) - 1}, got {choices}")
         p = Perception.from_observations(obs, self.layout)
         tracked = self._update_follow(p, choices)
-        orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign)
+        orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
+                                      DEFAULT_PARAMS.orbit_radius)
         straight = schemas.go_straight(p.n)
         motions = {
             Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir,

@@ -15,6 +15,7 @@ import numpy as np
 from chainenv.layout import ACTION_LAYOUT, Led, ObservationLayout, make_actions, next_led
 from policies.perception import RED, Perception
 from policies import controller_kernels, schemas
+from policies.params import ControllerParams, controller_params
 
 PREY_FINISH_DISTANCE = 0.30  # explore -> finished when the prey is seen closer than this (paper 4)
 FINISHED_HOLD = 0.26  # a finished robot closes in on the prey until its centre is this near
@@ -53,12 +54,14 @@ class ChainController:
     """
 
     def __init__(self, p_explore_to_chain: float = 0.125, p_chain_to_explore: float = 0.004,
-                 seed: int | None = None, layout: ObservationLayout | None = None, use_kernels: bool = True) -> None:
+                 seed: int | None = None, layout: ObservationLayout | None = None, use_kernels: bool = True,
+                 **model_params: float) -> None:
         for name, p in (("p_explore_to_chain", p_explore_to_chain), ("p_chain_to_explore", p_chain_to_explore)):
             if not isinstance(p, (int, float)) or isinstance(p, bool) or not 0.0 <= p <= 1.0:
                 raise ValueError(f"{name} = {p!r} must be a probability in [0, 1]")
         self.p_explore_to_chain = float(p_explore_to_chain)
         self.p_chain_to_explore = float(p_chain_to_explore)
+        self.model: ControllerParams = controller_params(**model_params)  # unpublished distances and gains
         self.layout = layout or ObservationLayout(ir_count=15, blobs_per_colour=4)
         angles = 2 * np.pi * np.arange(self.layout.ir_count) / self.layout.ir_count
         self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
@@ -116,14 +119,16 @@ class ChainController:
 
     def _constants(self) -> np.ndarray:
         """The constants the kernels read, in `controller_kernels.CONSTANT_NAMES` order."""
+        m = self.model
         values = {"p_explore_to_chain": self.p_explore_to_chain, "p_chain_to_explore": self.p_chain_to_explore,
                   "prey_finish_distance": PREY_FINISH_DISTANCE, "finished_hold": FINISHED_HOLD, "reached": REACHED,
-                  "nest_arrival": NEST_ARRIVAL, "cos_folded": np.cos(FOLDED), "chain_spacing": schemas.CHAIN_SPACING,
-                  "spacing_deadband": schemas.SPACING_DEADBAND, "cos_align_below": np.cos(schemas.ALIGN_BELOW),
-                  "avoid_gain": schemas.AVOID_GAIN, "align_gain": schemas.ALIGN_GAIN, "stop_below": schemas.STOP_BELOW,
+                  "nest_arrival": NEST_ARRIVAL, "cos_folded": np.cos(FOLDED), "chain_spacing": m.chain_spacing,
+                  "spacing_deadband": m.spacing_deadband, "cos_align_below": np.cos(schemas.ALIGN_BELOW),
+                  "avoid_gain": schemas.AVOID_GAIN, "align_gain": m.align_gain, "stop_below": schemas.STOP_BELOW,
                   "obstacle_ir": schemas.OBSTACLE_IR, "successor_distance": schemas.SUCCESSOR_DISTANCE,
-                  "tail_prey_pull": schemas.TAIL_PREY_PULL, "max_turn": schemas.MAX_TURN,
-                  "turn_saturation": schemas.TURN_SATURATION}
+                  "tail_prey_pull": m.tail_prey_pull, "max_turn": schemas.MAX_TURN,
+                  "turn_saturation": schemas.TURN_SATURATION, "orbit_radius": m.orbit_radius,
+                  "finished_reach": m.finished_reach}
         return np.array([values[name] for name in controller_kernels.CONSTANT_NAMES], dtype=np.float64)
 
     def _stack(self, observations: dict[str, np.ndarray]) -> np.ndarray:
@@ -170,7 +175,7 @@ class ChainController:
         # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer heads for it and joins as the
         # next member of the chain it follows where it would otherwise leave chain spacing of that member.
         join_at_prey = (explore & prey_seen & ~finish & p.sees(self.follow)
-                        & (p.distance_to(self.follow) > schemas.CHAIN_SPACING))
+                        & (p.distance_to(self.follow) > self.model.chain_spacing))
         self._become(join_at_prey, CHAIN)
         explore = explore & ~finish & ~join_at_prey
         reacquire = explore & ~p.sees(self.follow)
@@ -231,18 +236,19 @@ class ChainController:
     def _explore(self, p: Perception) -> np.ndarray:
         """Pass round the followed chain member at chain spacing, outward to the tail or homeward to the nest;
         an outward explorer heads for a prey in view (to finish next to it), a homeward one moves back to the nest."""
-        along = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign)
+        along = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
+                                      self.model.orbit_radius)
         to_prey = p.seen[:, RED] & ~self.homeward
         return np.where(to_prey[:, None], schemas.approach(p.direction[:, RED]), along)
 
     def _chain(self, p: Perception) -> np.ndarray:
         """Hold chain spacing to the previous neighbour, align with a successor, lean a tail towards the prey."""
-        return schemas.hold_chain(p, self.follow)
+        return schemas.hold_chain(p, self.follow, self.model)
 
     def _finished(self, p: Perception) -> np.ndarray:
-        """Stay by the prey (close in until the centre is FINISHED_HOLD away) and within chain spacing of the
-        previous neighbour, so that the two keep seeing each other."""
-        in_reach = p.distance_to(self.follow) <= schemas.CHAIN_SPACING  # never close in at the cost of the link
+        """Stay by the prey (close in until the centre is FINISHED_HOLD away) while the previous neighbour is within
+        `finished_reach`, and keep chain spacing to it, so that the two keep seeing each other."""
+        in_reach = p.distance_to(self.follow) <= self.model.finished_reach  # never close in at the cost of the link
         closing = p.seen[:, RED] & (p.distance[:, RED] > FINISHED_HOLD) & in_reach
         vectors = np.where(closing[:, None], schemas.approach(p.direction[:, RED]), 0.0)
-        return vectors + schemas.keep_distance(p.toward(self.follow), p.distance_to(self.follow))
+        return vectors + schemas.keep_distance(p.toward(self.follow), p.distance_to(self.follow), self.model)

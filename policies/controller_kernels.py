@@ -38,13 +38,13 @@ if (_layout.CAMERA_COLOURS != ("red", "blue", "green", "yellow") or _layout.BLOB
 CONSTANT_NAMES = ("p_explore_to_chain", "p_chain_to_explore", "prey_finish_distance", "finished_hold", "reached",
                   "nest_arrival", "cos_folded", "chain_spacing", "spacing_deadband", "cos_align_below",
                   "avoid_gain", "align_gain", "stop_below", "obstacle_ir", "successor_distance", "tail_prey_pull",
-                  "max_turn", "turn_saturation")
-if len(CONSTANT_NAMES) != 18:
+                  "max_turn", "turn_saturation", "orbit_radius", "finished_reach")
+if len(CONSTANT_NAMES) != 20:
     raise ImportError("CONSTANT_NAMES and the positions below must list the same constants")
 # positions in the constants array, in CONSTANT_NAMES order
 (P_JOIN, P_LEAVE, PREY_FINISH, FINISHED_HOLD, REACHED, NEST_ARRIVAL, COS_FOLDED, CHAIN_SPACING,
  SPACING_DEADBAND, COS_ALIGN_BELOW, AVOID_GAIN, ALIGN_GAIN, STOP_BELOW, OBSTACLE_IR, SUCCESSOR_DISTANCE,
- TAIL_PREY_PULL, MAX_TURN, TURN_SATURATION) = range(18)
+ TAIL_PREY_PULL, MAX_TURN, TURN_SATURATION, ORBIT_RADIUS, FINISHED_REACH) = range(20)
 
 
 @_jit
@@ -184,7 +184,7 @@ def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: n
         if b == SEARCH:
             x, y = _search_walk(obs, i, turn_steps, turn_sign, turn_starts, turn_signs, front_ir, c[OBSTACLE_IR])
         elif b == EXPLORE:
-            x, y = _explore(obs, i, ir_count, k, f, homeward[i], circle_sign[i], c[CHAIN_SPACING])
+            x, y = _explore(obs, i, ir_count, k, f, homeward[i], circle_sign[i], c[ORBIT_RADIUS])
         elif b == CHAIN:
             x, y = _hold_chain(obs, i, ir_count, k, f, c)
         else:
@@ -224,13 +224,13 @@ def _search_walk(obs: np.ndarray, i: int, turn_steps: np.ndarray, turn_sign: np.
 
 @_jit
 def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, homeward: bool, sign: float,
-             chain_spacing: float) -> tuple[float, float]:
+             orbit_radius: float) -> tuple[float, float]:
     """Outward: towards a prey in view, else `schemas.circle_around` the followed member; homeward: always round it."""
     if not homeward and _sees(obs, i, ir_count, k, RED):
         return 1.0 * _nearest(obs, i, ir_count, k, RED, 0), 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
     dx = _nearest(obs, i, ir_count, k, f, 0)
     dy = _nearest(obs, i, ir_count, k, f, 1)
-    radial = min(max((_distance_to(obs, i, ir_count, k, f) - chain_spacing) / 0.1, -1.0), 1.0)
+    radial = min(max((_distance_to(obs, i, ir_count, k, f) - orbit_radius) / 0.1, -1.0), 1.0)
     return -dy * sign + radial * dx, dx * sign + radial * dy
 
 
@@ -278,10 +278,10 @@ def _hold_chain(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.nd
 
 @_jit
 def _finished(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, c: np.ndarray) -> tuple[float, float]:
-    """`ChainController._finished`: close in on the prey while within chain spacing of the previous neighbour."""
+    """`ChainController._finished`: close in on the prey while the previous neighbour is within reach."""
     x = 0.0
     y = 0.0
-    in_reach = _distance_to(obs, i, ir_count, k, f) <= c[CHAIN_SPACING]
+    in_reach = _distance_to(obs, i, ir_count, k, f) <= c[FINISHED_REACH]
     closing = _sees(obs, i, ir_count, k, RED) and _nearest(obs, i, ir_count, k, RED, 2) > c[FINISHED_HOLD]
     if in_reach and closing:
         x = 1.0 * _nearest(obs, i, ir_count, k, RED, 0)

@@ -10,18 +10,15 @@ from __future__ import annotations
 import numpy as np
 
 from chainenv.layout import next_led
+from policies.params import DEFAULT_PARAMS, ControllerParams
 from policies.perception import RED, Perception
 
-CHAIN_SPACING = 0.30  # metres between a chain member and its previous neighbour (paper 4)
-SPACING_DEADBAND = 0.04  # closer than CHAIN_SPACING - this: back off; farther than CHAIN_SPACING: close in
 ALIGN_BELOW = np.radians(120.0)  # a member aligns when the angle to its two neighbours is under this (Fig. 3b)
 AVOID_GAIN = 2.0
-ALIGN_GAIN = 0.6  # below the spacing pull (1), so that aligning never drags a member out of sight of its previous
 STOP_BELOW = 0.05  # vectors shorter than this leave the robot standing
 OBSTACLE_IR = 0.2  # a front reading above this makes a searcher turn on the spot
 SEARCH_TURN_STEPS = (3, 15)  # range of the number of control steps a searcher turns
 SUCCESSOR_DISTANCE = 0.40  # a next-colour member nearer than this (measured) is one's successor in the chain
-TAIL_PREY_PULL = 0.5  # weight of the pull towards the prey for a chain tail that sees it (below the spacing pull)
 _SIGNS = np.array([-1.0, 1.0])
 _AHEAD = np.array([1.0, 0.0])
 MAX_TURN = 1.0  # wheel-speed difference (fraction of max speed) at a heading error of TURN_SATURATION
@@ -50,23 +47,23 @@ def approach(direction: np.ndarray, gain: float = 1.0) -> np.ndarray:
     return gain * direction
 
 
-def circle_around(direction: np.ndarray, distance: np.ndarray, sign: np.ndarray,
-                  radius: float = CHAIN_SPACING) -> np.ndarray:
+def circle_around(direction: np.ndarray, distance: np.ndarray, sign: np.ndarray, radius: float) -> np.ndarray:
     """Orbit an object at `radius`: tangential motion plus a radial correction (how explorers pass along a chain)."""
     tangent = np.stack([-direction[:, 1], direction[:, 0]], axis=1) * sign[:, None]
     radial = np.clip((distance - radius) / 0.1, -1.0, 1.0)[:, None] * direction
     return tangent + radial
 
 
-def keep_distance(direction: np.ndarray, distance: np.ndarray) -> np.ndarray:
-    """Hold about CHAIN_SPACING from the previous neighbour: back off when closer, close in when farther."""
-    too_close = distance < CHAIN_SPACING - SPACING_DEADBAND
-    too_far = distance > CHAIN_SPACING
+def keep_distance(direction: np.ndarray, distance: np.ndarray,
+                  params: ControllerParams = DEFAULT_PARAMS) -> np.ndarray:
+    """Hold about `chain_spacing` from the previous neighbour: back off when closer, close in when farther."""
+    too_close = distance < params.chain_spacing - params.spacing_deadband
+    too_far = distance > params.chain_spacing
     push = np.where(too_close, -1.0, np.where(too_far, 1.0, 0.0))
     return push[:, None] * direction
 
 
-def align(to_previous: np.ndarray, to_next: np.ndarray) -> np.ndarray:
+def align(to_previous: np.ndarray, to_next: np.ndarray, gain: float) -> np.ndarray:
     """Straighten a chain (Fig. 3b): when the two neighbours lie under 120 degrees apart, move towards the line
     between them (along the bisector), which opens the angle."""
     cos_angle = np.sum(to_previous * to_next, axis=1)
@@ -74,7 +71,7 @@ def align(to_previous: np.ndarray, to_next: np.ndarray) -> np.ndarray:
     inward = to_previous + to_next
     norm = np.linalg.norm(inward, axis=1, keepdims=True)
     inward = np.divide(inward, norm, out=np.zeros_like(inward), where=norm > 1e-9)
-    return np.where(bent[:, None], ALIGN_GAIN * inward, 0.0)
+    return np.where(bent[:, None], gain * inward, 0.0)
 
 
 def to_wheels(vectors: np.ndarray) -> np.ndarray:
@@ -114,13 +111,13 @@ def has_successor(p: Perception, follow: np.ndarray) -> np.ndarray:
     return p.distance_to(next_led(next_led(follow))) < SUCCESSOR_DISTANCE
 
 
-def hold_chain(p: Perception, follow: np.ndarray) -> np.ndarray:
+def hold_chain(p: Perception, follow: np.ndarray, params: ControllerParams = DEFAULT_PARAMS) -> np.ndarray:
     """A member behind a robot showing `follow`: chain spacing to it, alignment with a successor (Fig. 3b), and a
     tail that sees the prey leans towards it."""
     to_previous = p.toward(follow)
-    vectors = keep_distance(to_previous, p.distance_to(follow))
+    vectors = keep_distance(to_previous, p.distance_to(follow), params)
     successor = next_led(next_led(follow))
     has_next = has_successor(p, follow)
-    vectors += np.where(has_next[:, None], align(to_previous, p.toward(successor)), 0.0)
+    vectors += np.where(has_next[:, None], align(to_previous, p.toward(successor), params.align_gain), 0.0)
     leaning = ~has_next & p.seen[:, RED]
-    return vectors + np.where(leaning[:, None], approach(p.direction[:, RED], TAIL_PREY_PULL), 0.0)
+    return vectors + np.where(leaning[:, None], approach(p.direction[:, RED], params.tail_prey_pull), 0.0)

@@ -239,3 +239,14 @@ def test_bad_controller_input():
         c.act({"robot_0": np.zeros(10), "robot_1": np.zeros(10)})
     with pytest.raises(RuntimeError, match="reset"):
         ChainController().act({})
+
+
+def test_the_unpublished_distances_and_gains_are_parameters_refused_by_name_when_unknown():
+    from evaluation import PolicySpec, make_policy
+
+    c = make_policy(PolicySpec("reference", {"orbit_radius": 0.22, "finished_reach": 0.375}), seed=0)
+    assert (c.model.orbit_radius, c.model.finished_reach, c.model.chain_spacing) == (0.22, 0.375, 0.30)
+    with pytest.raises(ValueError, match="unknown controller parameter 'orbit_radus'; did you mean 'orbit_radius'"):
+        ChainController(orbit_radus=0.2)
+    with pytest.raises(ValueError, match="'align_gain' = -1"):
+        ChainController(align_gain=-1)

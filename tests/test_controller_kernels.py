@@ -15,17 +15,23 @@ from hypothesis import strategies as st
 import chainenv
 from chainenv.layout import BLOB_FIELDS, CAMERA_COLOURS, ObservationLayout
 from policies import ChainController, controller, schemas
+from policies.params import DEFAULT_PARAMS as D
 
 MEMORY = ("behaviour", "follow", "homeward", "circle_sign", "turn_steps", "turn_sign")
+OTHER_PARAMS = dict(chain_spacing=0.27, spacing_deadband=0.02, orbit_radius=0.22, align_gain=0.9, tail_prey_pull=0.2,
+                    finished_reach=0.375)
+"""A second set of the unpublished distances and gains: the kernels must follow the reference for any set."""
 THRESHOLDS = (controller.PREY_FINISH_DISTANCE, controller.FINISHED_HOLD, controller.REACHED,
-              controller.NEST_ARRIVAL, schemas.CHAIN_SPACING, schemas.CHAIN_SPACING - schemas.SPACING_DEADBAND,
-              schemas.SUCCESSOR_DISTANCE)
+              controller.NEST_ARRIVAL, D.chain_spacing, D.chain_spacing - D.spacing_deadband, D.finished_reach,
+              schemas.SUCCESSOR_DISTANCE, OTHER_PARAMS["chain_spacing"], OTHER_PARAMS["finished_reach"],
+              OTHER_PARAMS["chain_spacing"] - OTHER_PARAMS["spacing_deadband"])
 
 
-def pair(layout: ObservationLayout, agents: list[str], seed: int, p: tuple[float, float] = (0.125, 0.004)):
+def pair(layout: ObservationLayout, agents: list[str], seed: int, p: tuple[float, float] = (0.125, 0.004),
+         params: dict | None = None):
     """A numpy-reference controller and a kernel controller, reset alike."""
-    reference = ChainController(*p, layout=layout, use_kernels=False)
-    fast = ChainController(*p, layout=layout)
+    reference = ChainController(*p, layout=layout, use_kernels=False, **(params or {}))
+    fast = ChainController(*p, layout=layout, **(params or {}))
     reference.reset(agents, seed)
     fast.reset(agents, seed)
     return reference, fast
@@ -41,17 +47,18 @@ def assert_same_step(reference: ChainController, fast: ChainController, observat
     return expected
 
 
-@pytest.mark.parametrize("fields, seed, steps", [
-    (dict(n_robots=10, prey_distance=0.6), 0, 2500),
-    (dict(n_robots=10, prey_distance=1.8), 1, 2500),
-    (dict(n_robots=20, prey_distance=1.2), 2, 1500),
-    (dict(n_robots=5, prey_distance=None), 3, 1500),
-    (dict(n_robots=8, prey_distance=1.2, ir_count=8, blobs_per_colour=2), 4, 1500),
+@pytest.mark.parametrize("fields, seed, steps, params", [
+    (dict(n_robots=10, prey_distance=0.6), 0, 2500, None),
+    (dict(n_robots=10, prey_distance=1.8), 1, 2500, None),
+    (dict(n_robots=20, prey_distance=1.2), 2, 1500, None),
+    (dict(n_robots=5, prey_distance=None), 3, 1500, None),
+    (dict(n_robots=8, prey_distance=1.2, ir_count=8, blobs_per_colour=2), 4, 1500, None),
+    (dict(n_robots=10, prey_distance=0.6), 5, 2500, OTHER_PARAMS),
 ])
-def test_episodes_driven_side_by_side_are_identical(fields, seed, steps):
+def test_episodes_driven_side_by_side_are_identical(fields, seed, steps, params):
     env = chainenv.parallel_env(**fields)
     observations, _ = env.reset(seed=seed)
-    reference, fast = pair(env.layout, env.possible_agents, seed, (0.5, 0.01))  # high probabilities: many switches
+    reference, fast = pair(env.layout, env.possible_agents, seed, (0.5, 0.01), params)  # many switches
     seen = set()
     for _ in range(steps):
         actions = assert_same_step(reference, fast, observations)
@@ -88,12 +95,13 @@ def observation_stacks(draw) -> tuple[ObservationLayout, np.ndarray]:
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(observation_stacks(), st.integers(0, 2**32 - 1), st.sampled_from([(0.125, 0.004), (1.0, 1.0), (0.5, 0.5)]))
-def test_one_step_from_random_memory_is_identical(stack, seed, p):
+@given(observation_stacks(), st.integers(0, 2**32 - 1), st.sampled_from([(0.125, 0.004), (1.0, 1.0), (0.5, 0.5)]),
+       st.sampled_from([None, OTHER_PARAMS]))
+def test_one_step_from_random_memory_is_identical(stack, seed, p, params):
     layout, obs = stack
     n = len(obs)
     agents = [f"robot_{i}" for i in range(n)]
-    reference, fast = pair(layout, agents, seed, p)
+    reference, fast = pair(layout, agents, seed, p, params)
     rng = np.random.default_rng(seed)
     memory = {"behaviour": rng.integers(0, 4, n), "follow": rng.integers(0, 4, n),
               "homeward": rng.random(n) < 0.5, "circle_sign": rng.choice([-1.0, 1.0], n),
