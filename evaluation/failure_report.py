@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.failures import BREAK_CLASSES, RESTORED_WITHIN, BreakRecorder
+from evaluation.failures import BREAK_CLASSES, FINISHED_BEHAVIOUR, RESTORED_WITHIN, BreakRecorder
 from evaluation.policies import PolicySpec, resolve_spec
 from evaluation.setups import Setup
 from evaluation.trial import code_version, run_trial
@@ -97,7 +97,8 @@ def summarise(records: list[dict], policy: PolicySpec, time_limit: float) -> str
              f"'flicker' = a path was back within {RESTORED_WITHIN:g} s; 'crowd' = one or more robots not on the "
              "path were within 0.45 m of the prey.", "",
              "| setup | trials | success | breaks | " + " | ".join(BREAK_CLASSES)
-             + " | flicker | crowd | median held (s) |", "|---" * (7 + len(BREAK_CLASSES)) + "|"]
+             + " | flicker | crowd | path ends at a finished robot | median held (s) |",
+             "|---" * (8 + len(BREAK_CLASSES)) + "|"]
     for setup, rs in sorted(by_setup.items()):
         breaks = [b for r in rs for b in r["breaks"]]
         counts = Counter(b["cause"] for b in breaks)
@@ -106,9 +107,12 @@ def summarise(records: list[dict], policy: PolicySpec, time_limit: float) -> str
         flicker = sum(b["restored_after"] is not None and b["restored_after"] <= RESTORED_WITHIN for b in breaks)
         crowd = sum(b["crowd"] > 0 for b in breaks)
         held = f"{np.median([b['held'] for b in breaks]):.1f}" if breaks else "—"
+        reported = [b for b in breaks if b.get("tail_behaviour", -1) >= 0]
+        finished = (f"{100 * sum(b['tail_behaviour'] == FINISHED_BEHAVIOUR for b in reported) / len(reported):.0f} %"
+                    if reported else "—")
         lines.append(f"| {setup} | {len(rs)} | {sum(r['success'] for r in rs)} | {n} | "
                      + " | ".join(share(counts[c]) for c in BREAK_CLASSES)
-                     + f" | {share(flicker)} | {share(crowd)} | {held} |")
+                     + f" | {share(flicker)} | {share(crowd)} | {finished} | {held} |")
     lines += ["", "## Chains in every trial", "",
               "| setup | trials with no path ever | longest chain reach, max over the trial: median / max (m) | "
               "its robots: median / max | nest-rooted chains, mean over steps | share of steps with >= 2 chains |",

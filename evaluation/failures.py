@@ -46,6 +46,7 @@ class PathBreak:
     held: float  # seconds the path had existed
     robots: int  # robots on the path just before the break
     crowd: int  # robots not on the path within CROWD_RADIUS of the prey
+    tail_behaviour: int  # the last robot's policy-reported behaviour before the break (-1: not reported)
     restored_after: float = math.inf  # seconds until some path existed again (inf: never, in this trial)
 
 
@@ -102,7 +103,9 @@ class BreakRecorder:
             before, path, behaviours_before, since = previous
             cause = classify_break(before, state, path, behaviours_before, behaviours)
             crowd = _crowd(before, path)
-            gap = PathBreak(time=state.time, cause=cause, held=before.time - since, robots=len(path), crowd=crowd)
+            tail = -1 if behaviours_before is None else int(behaviours_before[path[-1]])
+            gap = PathBreak(time=state.time, cause=cause, held=before.time - since, robots=len(path), crowd=crowd,
+                            tail_behaviour=tail)
             r.breaks.append(gap)
             self._open.append(gap)
         since = (previous[3] if previous is not None and previous[1] else state.time)

@@ -72,6 +72,7 @@ def test_the_tail_leaving_is_tail_left_and_a_quick_return_is_a_flicker():
     result = staged_breaks(Script(at=5, who=1, led=Led.OFF, behaviour=EXPLORE, until=7))
     assert [b.cause for b in result.breaks] == ["tail left"]
     gap = result.breaks[0]
+    assert gap.tail_behaviour == CHAIN
     assert gap.robots == 2 and gap.held == pytest.approx(3 * 0.12), "from step 1 (first lit) to step 4, as the env counts"
     assert gap.restored_after == pytest.approx(2 * 0.12), "the path is back two steps later"
 
