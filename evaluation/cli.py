@@ -1,4 +1,4 @@
-"""The command line: `python -m evaluation {sweep, report, compare, failures, paired, export}`; bad arguments name the argument."""
+"""The command line: `python -m evaluation {sweep, report, compare, race, failures, paired, export}`; bad arguments name the argument."""
 
 from __future__ import annotations
 
@@ -116,6 +116,23 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", required=True, type=Path)
     compare.add_argument("--db", type=Path, help="results DB (default: OUT/compare.db)")
     _runner_args(compare)
+    race = sub.add_parser("race", help="F-Race over candidate policies or pairs, per setup or joint (resumes)")
+    race.add_argument("--policies", nargs="+", type=policy_arg, metavar="SPEC", help="the candidates")
+    race.add_argument("--pairs", choices=["paper"], help="paper: the 121 (P(e->c), P(c->e)) pairs of Fig. 5, "
+                      "as the reference controller (with --params added to each)")
+    race.add_argument("--params", type=policy_arg, metavar="reference:key=value,...",
+                      help="with --pairs: other parameters of every candidate (e.g. calibrated distances)")
+    race.add_argument("--setups", nargs="+", type=setup_arg, required=True, metavar="NxD")
+    race.add_argument("--seeds", type=seeds_arg, required=True, help="the instances of each setup, in race order")
+    race.add_argument("--joint", action="store_true", help="one race over all setups' instances (seed by seed) "
+                      "instead of one race per setup")
+    race.add_argument("--block", type=positive(int), default=5, help="instances per block (default 5)")
+    race.add_argument("--first-test", type=positive(int), default=10, help="instances before the first test")
+    race.add_argument("--alpha", type=positive(float), default=0.05)
+    race.add_argument("--time-limit", type=positive(float), default=10_000.0)
+    race.add_argument("--db", required=True, type=Path, help="SQLite results file (created if missing)")
+    race.add_argument("--out", required=True, type=Path, help="folder for race.md")
+    _runner_args(race)
     failures = sub.add_parser("failures", help="rerun trials and classify why their paths broke (resumes)")
     failures.add_argument("--policy", type=policy_arg, default=PolicySpec("reference"), metavar="SPEC")
     failures.add_argument("--setups", nargs="+", type=setup_arg, required=True, metavar="NxD")
@@ -178,6 +195,8 @@ def main(argv: list[str] | None = None) -> int:
             for path in run_compare(args.policies, args.setups, args.seeds, args.out, args.time_limit, args.db,
                                     args.workers, _backend(args), progress=not args.no_progress):
                 print(path)
+        elif args.command == "race":
+            _race(parser, args)
         elif args.command == "failures":
             from evaluation.failure_report import run_failures
 
@@ -194,6 +213,31 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted: every finished trial is stored; rerun the same command to resume", file=sys.stderr)
         return 130
     return 0
+
+
+def _race(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    from evaluation.race import race, write_race
+    from evaluation.setups import PARAMETER_GRID
+
+    if bool(args.policies) == bool(args.pairs):
+        parser.error("argument --policies/--pairs: give exactly one")
+    if args.params and not args.pairs:
+        parser.error("argument --params: only with --pairs")
+    if args.alpha >= 1:
+        parser.error(f"argument --alpha: {args.alpha} must lie in (0, 1)")
+    extra = dict(args.params.params) if args.params else {}
+    candidates = args.policies or [PolicySpec("reference", {**extra, "p_explore_to_chain": pe,
+                                                            "p_chain_to_explore": pc}) for pe, pc in PARAMETER_GRID]
+    if args.joint:
+        races = [("joint: " + " + ".join(s.label for s in args.setups),
+                  [(s, seed) for seed in args.seeds for s in args.setups])]
+    else:
+        races = [(s.label, [(s, seed) for seed in args.seeds]) for s in args.setups]
+    with Store(args.db) as store:
+        results = [race(name, candidates, instances, store, args.time_limit, args.block, args.first_test,
+                        args.alpha, args.workers, _backend(args), progress=not args.no_progress)
+                   for name, instances in races]
+    print(write_race(results, args.out, args.time_limit, args.alpha))
 
 
 def _paired(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:

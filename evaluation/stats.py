@@ -104,3 +104,122 @@ def best_groups(groups: list[Group], setup: Setup, k: int = 3) -> list[Group]:
     """The k best parameter pairs for a setup, in the paper's order (success rate, then median completion time)."""
     candidates = [g for g in groups if g.setup == setup and g.pair is not None]
     return sorted(candidates, key=lambda g: (*g.rank_key, g.pair))[:k]
+
+
+# --- racing (F-Race, Birattari et al. 2002): Friedman test on per-instance ranks, Conover's post-hoc -------------
+
+def _regularised_gamma_q(a: float, x: float) -> float:
+    """Q(a, x) = Gamma(a, x) / Gamma(a), by its series below a + 1 and its continued fraction above."""
+    if x <= 0:
+        return 1.0
+    log_prefix = -x + a * math.log(x) - math.lgamma(a)
+    if x < a + 1:
+        term = total = 1.0 / a
+        for n in range(1, 1000):
+            term *= x / (a + n)
+            total += term
+            if abs(term) < abs(total) * 1e-15:
+                break
+        return max(0.0, 1.0 - total * math.exp(log_prefix))
+    b, c, d = x + 1 - a, 1e300, 1.0 / (x + 1 - a)
+    h = d
+    for n in range(1, 1000):
+        an = -n * (n - a)
+        b += 2
+        d = an * d + b
+        d = 1e-300 if abs(d) < 1e-300 else d
+        c = b + an / c
+        c = 1e-300 if abs(c) < 1e-300 else c
+        d = 1 / d
+        h *= d * c
+        if abs(d * c - 1) < 1e-15:
+            break
+    return math.exp(log_prefix) * h
+
+
+def chi2_sf(x: float, df: int) -> float:
+    """P(X >= x) for X chi-square with `df` degrees of freedom."""
+    return _regularised_gamma_q(df / 2, x / 2)
+
+
+def _regularised_beta(x: float, a: float, b: float) -> float:
+    """I_x(a, b) by Lentz's continued fraction (on the side where it converges fast)."""
+    if x <= 0:
+        return 0.0
+    if x >= 1:
+        return 1.0
+    if x > (a + 1) / (a + b + 2):
+        return 1.0 - _regularised_beta(1 - x, b, a)
+    front = math.exp(math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log(1 - x)) / a
+    f, c, d = 1.0, 1.0, 0.0
+    for i in range(400):
+        m = i // 2
+        if i == 0:
+            numerator = 1.0
+        elif i % 2 == 0:
+            numerator = m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m))
+        else:
+            numerator = -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))
+        d = 1 + numerator * d
+        d = 1e-300 if abs(d) < 1e-300 else d
+        d = 1 / d
+        c = 1 + numerator / c
+        c = 1e-300 if abs(c) < 1e-300 else c
+        f *= c * d
+        if abs(1 - c * d) < 1e-15:
+            break
+    return front * (f - 1)
+
+
+def t_quantile(p: float, df: float) -> float:
+    """The p-quantile (p > 0.5) of Student's t with `df` degrees of freedom, by bisection on its CDF."""
+    def upper_tail(t: float) -> float:
+        return 0.5 * _regularised_beta(df / (df + t * t), df / 2, 0.5)
+
+    lo, hi = 0.0, 1e3
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if upper_tail(mid) > 1 - p else (lo, mid)
+    return (lo + hi) / 2
+
+
+def instance_ranks(costs: np.ndarray) -> np.ndarray:
+    """(instances, candidates) costs -> ranks per instance, 1 = best, ties (failures: cost inf) share the mean rank."""
+    ranks = np.empty_like(costs, dtype=float)
+    for i, row in enumerate(costs):
+        order = np.argsort(row, kind="stable")
+        sorted_row = row[order]
+        r = np.empty(len(row))
+        start = 0
+        while start < len(row):
+            end = start
+            while end + 1 < len(row) and sorted_row[end + 1] == sorted_row[start]:
+                end += 1
+            r[order[start:end + 1]] = (start + end) / 2 + 1
+            start = end + 1
+        ranks[i] = r
+    return ranks
+
+
+def friedman_survivors(costs: np.ndarray, alpha: float = 0.05) -> tuple[np.ndarray, float]:
+    """F-Race's step: the Friedman test (with ties) on the ranks of `costs` (instances x candidates); if it rejects
+    at `alpha`, Conover's post-hoc keeps the candidates not significantly worse than the best rank sum.
+    Returns (boolean mask of survivors, Friedman p)."""
+    n, k = costs.shape
+    keep = np.ones(k, dtype=bool)
+    if k < 2 or n < 2:
+        return keep, 1.0
+    ranks = instance_ranks(costs)
+    sums = ranks.sum(axis=0)
+    a = float(np.sum(ranks**2))
+    c = n * k * (k + 1) ** 2 / 4
+    if a - c <= 1e-12:  # every instance a complete tie
+        return keep, 1.0
+    t = (k - 1) * (float(np.sum(sums**2)) - n * c) / (a - c)  # Conover's T1, exact with ties
+    p = chi2_sf(t, k - 1)
+    if p >= alpha:
+        return keep, p
+    df = (n - 1) * (k - 1)
+    spread = math.sqrt(max(0.0, 2 * n * (1 - t / (n * (k - 1))) * (a - c) / df))
+    best = sums.min()
+    return sums - best <= t_quantile(1 - alpha / 2, df) * spread, p

@@ -1,0 +1,35 @@
+"""F-Race on a results DB: a hopeless candidate is dropped early, a rerun replays the race from the stored trials."""
+
+import pytest
+
+from evaluation import PolicySpec, Setup
+from evaluation.cli import main
+from evaluation.race import race
+from evaluation.store import Store
+
+CANDIDATES = [PolicySpec("reference"), PolicySpec("random"),
+              PolicySpec("reference", {"p_explore_to_chain": 1.0, "p_chain_to_explore": 0.5})]
+INSTANCES = [(Setup(5, 0.6), seed) for seed in range(8)]
+
+
+def test_a_hopeless_candidate_is_dropped_and_a_rerun_replays_without_new_trials(tmp_path):
+    with Store(tmp_path / "race.db") as store:
+        first = race("5x0.6", CANDIDATES, INSTANCES, store, 300.0, block=4, first_test=4, workers=1, progress=False)
+        assert first.dropped_at == {1: 4}, "random never forms a path: out after the first test"
+        assert first.trials_run == 3 * 4 + 2 * 4
+        stored = len(store.trials())
+        again = race("5x0.6", CANDIDATES, INSTANCES, store, 300.0, block=4, first_test=4, workers=1, progress=False)
+        assert len(store.trials()) == stored, "everything came from the DB"
+    assert again.dropped_at == first.dropped_at and again.log == first.log
+    assert (again.costs == first.costs).all() or str(again.costs) == str(first.costs)
+
+
+def test_bad_race_arguments_are_refused_by_name(tmp_path):
+    with Store(tmp_path / "r.db") as store:
+        with pytest.raises(ValueError, match="listed twice"):
+            race("x", [PolicySpec("random")] * 2, INSTANCES, store, 10.0, progress=False)
+    args = ["race", "--setups", "5x0.6", "--seeds", "0-3", "--db", str(tmp_path / "r.db"), "--out", str(tmp_path)]
+    with pytest.raises(SystemExit):
+        main(args)  # neither --policies nor --pairs
+    with pytest.raises(SystemExit):
+        main(args + ["--pairs", "paper", "--policies", "random"])
