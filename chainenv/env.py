@@ -8,7 +8,6 @@ on success and are all truncated at `max_cycles`.
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium
@@ -19,24 +18,31 @@ from pettingzoo import ParallelEnv
 
 from chainenv import kernels
 from chainenv.config import ChainEnvConfig, make_config
-from chainenv.layout import ACTION_LAYOUT, ObservationLayout
+from chainenv.layout import ACTION_LAYOUT, ObservationLayout, StateLayout
 from chainenv.path import ChainAnalysis, analyse_chains
 from chainenv.reward import TeamReward
+from chainenv.scene import Scene, check_scene
 from chainenv.sensors import layout_for, observation_bounds, observe
+from chainenv.state import global_state, state_bounds, state_layout_for
 from chainenv.world import World, WorldState, draw_ranges
 
 RENDER_MODES = ("human", "rgb_array")
 SUCCESS_TOLERANCE = 1e-9  # seconds; absorbs float sums of control_dt
+NOT_YET = -1.0
+"""Info value of a time not reached yet (`path_since`, `first_path_time`, `completion_time`): times are >= 0."""
+NO_ROBOT = -1
+"""Padding of the info `path_robots` after the path's robots."""
 
 
-@dataclass(frozen=True)
-class Scene:
-    """A hand-placed start, passed as `reset(options={"scene": Scene(...)})`; ranges default to random draws."""
+def reached(time: float) -> float | None:
+    """An info time as a float, or None where it is `NOT_YET`."""
+    return None if time < 0 else float(time)
 
-    positions: np.ndarray  # (n, 2)
-    headings: np.ndarray  # (n,)
-    prey: np.ndarray | None = None  # (2,); None = no prey
-    ranges: np.ndarray | None = None  # (n, 4)
+
+def path_of(path_robots: np.ndarray) -> tuple[int, ...] | None:
+    """The info `path_robots` as a tuple of robot indices from the nest outward, or None where it holds no path."""
+    robots = tuple(int(r) for r in path_robots if r != NO_ROBOT)
+    return robots or None
 
 
 def _check_reset_arguments(seed: Any, options: Any) -> None:
@@ -53,7 +59,39 @@ def _check_reset_arguments(seed: Any, options: Any) -> None:
 
 
 class ChainEnv(ParallelEnv, EzPickle):
-    """Self-organised path formation by robot chains (Nouyan & Dorigo 2006) as a ParallelEnv."""
+    """Self-organised path formation by robot chains (Nouyan & Dorigo 2006) as a ParallelEnv.
+
+    N s-bots (`robot_0` ... `robot_{N-1}`) in a square arena with a nest at the origin and a prey at distance D
+    (`config.prey_distance`; None = no prey). The team succeeds when a chain of robots showing blue, green, yellow,
+    ... links the nest to the prey (a path, `chainenv.path`) and that path has held `config.success_hold_time`
+    seconds. One `step` = `config.control_dt` (0.12 s) of simulated time; pymunk is the physics.
+
+    Observation (per robot): `Box(float32, (layout.size,))`, laid out by `env.layout` (`ObservationLayout`):
+        IR proximity (ir_count, 0 = nothing in range .. 1 = touching), then for each camera colour red, blue,
+        green, yellow the K nearest blobs (cos bearing, sin bearing, distance m, valid), then the robot's own LED
+        one-hot (4). The bearing is relative to the heading. Only what the robot senses: no world coordinates.
+    Action (per robot): `Box(-1, 1, (6,), float32)` (`ACTION_LAYOUT`): left and right treel speed as fractions of
+        `max_speed` (clipped to [-1, 1]), then one score per LED state off, blue, green, yellow; the LED shows the
+        argmax. `chainenv.make_action(left, right, "green")` builds one. Every live robot acts every step.
+    Reward: one team reward, the same for every robot (`chainenv.reward`): `config.path_step_reward` per step
+        while a path exists, `config.success_bonus` at the step of success; `reward="shaped"` adds a potential term.
+    Termination: all robots together, True at the step the path has held `success_hold_time` (success).
+    Truncation: all robots together, True after `max_cycles` steps without success (`env.max_cycles`, which may be
+        set after construction). Either way `env.agents` becomes empty; call `reset()`.
+    Infos (per robot, the same dict content; every key always present with a fixed type, so clients can stack):
+        time float (s since reset), path bool (a path exists now), path_robots int64 array (N,) (the path's robots
+        from the nest outward, then `NO_ROBOT` = -1 padding; all -1 without a path), path_since float (when the
+        current path formed), first_path_time float (when any path first formed), completion_time float (when the
+        path that held formed, set at success); a time not reached yet is `NOT_YET` = -1.0 (`reached(t)` -> None).
+    State (`env.state()`, `env.state_space`): the true world as a flat float32 vector laid out by
+        `env.state_layout` (`StateLayout`): per robot position, heading cos/sin, velocity, spin, LED one-hot,
+        perception ranges; then nest, prey, has_prey, time, path, path_held. For centralised critics and
+        evaluation; the controller and learned actors see only their observations.
+    Render modes: "rgb_array" ((600, 600, 3) uint8, numpy only) and "human" (a pygame window; refused at
+        construction without pygame or a display).
+
+    The true world is also readable as objects: `env.world_state` (`WorldState`) and `env.chain_analysis`.
+    """
 
     metadata = {"name": "chainenv_v0", "render_modes": list(RENDER_MODES), "render_fps": 25,
                 "is_parallelizable": True}
@@ -64,31 +102,48 @@ class ChainEnv(ParallelEnv, EzPickle):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode {render_mode!r} is not one of {RENDER_MODES} or None")
         self.config = make_config(config, **fields)
+        if render_mode == "human":
+            from chainenv.render import check_human_display
+
+            check_human_display()
         self.render_mode = render_mode
         self.layout: ObservationLayout = layout_for(self.config)
+        self.state_layout: StateLayout = state_layout_for(self.config)
         self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
         self.agents: list[str] = []
         low, high = observation_bounds(self.config)
-        self._observation_spaces = {a: Box(low, high, dtype=np.float32) for a in self.possible_agents}
-        self._action_spaces = {a: Box(-1.0, 1.0, (ACTION_LAYOUT.size,), dtype=np.float32)
-                               for a in self.possible_agents}
+        self.observation_spaces = {a: Box(low, high, dtype=np.float32) for a in self.possible_agents}
+        self.action_spaces = {a: Box(-1.0, 1.0, (ACTION_LAYOUT.size,), dtype=np.float32)
+                              for a in self.possible_agents}
+        self.state_space = Box(*state_bounds(self.config), dtype=np.float32)
         self._rng: np.random.Generator | None = None
         self._noise_rng: np.random.Generator | None = None
         self._world: World | None = None
         self._analysis: ChainAnalysis | None = None
         self._reward = TeamReward(self.config)
         self._window = None
-        self.max_cycles = self.config.max_cycles  # PettingZoo's test utilities read and set this
+
+    @property
+    def max_cycles(self) -> int:
+        """Steps before truncation: `config.max_cycles`."""
+        return self.config.max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        """Change the truncation step (PettingZoo's `parallel_api_test` and SB3's `set_attr` set it): replaces
+        `config` by a validated copy, applies from the current step on, and survives pickling."""
+        self.config = self.config.replace(max_cycles=value)
+        self._ezpickle_kwargs = {**self._ezpickle_kwargs, "max_cycles": self.config.max_cycles}
 
     # --- spaces ---
     def observation_space(self, agent: str) -> Box:
-        return self._observation_spaces[self._known(agent)]
+        return self.observation_spaces[self._known(agent)]
 
     def action_space(self, agent: str) -> Box:
-        return self._action_spaces[self._known(agent)]
+        return self.action_spaces[self._known(agent)]
 
     def _known(self, agent: str) -> str:
-        if agent not in self._observation_spaces:
+        if agent not in self.observation_spaces:
             raise ValueError(f"unknown agent {agent!r}; agents are robot_0 ... robot_{self.config.n_robots - 1}")
         return agent
 
@@ -104,8 +159,20 @@ class ChainEnv(ParallelEnv, EzPickle):
         self._require_reset()
         return self._analysis
 
+    def state(self) -> np.ndarray:
+        """The global state now: a float32 vector in `state_space`, laid out by `state_layout` (`StateLayout`)."""
+        state = self._require_reset().state()
+        held = state.time - self._path_since if self._path_since is not None else 0.0
+        return global_state(state, self._analysis.has_path, held)
+
     # --- episode ---
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        """Start an episode; returns (observations, infos), one entry per robot (see the class docstring).
+
+        seed: a non-negative int fixes every random draw of the episode (layout, ranges, sensor noise); None
+        continues the env's stream. options: {"scene": Scene(...)} places the robots (and prey) by hand instead of
+        drawing them; the scene is checked against the config (`chainenv.scene`).
+        """
         _check_reset_arguments(seed, options)
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
@@ -125,17 +192,16 @@ class ChainEnv(ParallelEnv, EzPickle):
         return observations, self._infos(state)
 
     def _world_from(self, scene: Scene, rng: np.random.Generator) -> World:
-        n = self.config.n_robots
-        positions = np.asarray(scene.positions, dtype=np.float64)
-        headings = np.asarray(scene.headings, dtype=np.float64)
-        ranges = draw_ranges(self.config, rng) if scene.ranges is None else np.asarray(scene.ranges, np.float64)
-        for name, value, shape in (("positions", positions, (n, 2)), ("headings", headings, (n,)),
-                                   ("ranges", ranges, (n, 4))):
-            if value.shape != shape or not np.all(np.isfinite(value)):
-                raise ValueError(f"scene {name}: expected a finite array of shape {shape}, got shape {value.shape}")
-        return World(self.config, positions, headings, ranges, scene.prey)
+        drawn = draw_ranges(self.config, rng) if scene.ranges is None else None
+        return World(self.config, *check_scene(scene, self.config, drawn))
 
     def step(self, actions: dict) -> tuple[dict, dict, dict, dict, dict]:
+        """Advance `control_dt` seconds; returns (observations, rewards, terminations, truncations, infos).
+
+        actions: {agent: array of 6 numbers} for every robot (see the class docstring); a missing, unknown,
+        misshapen, non-numeric or non-finite action is refused with a ValueError naming the agent, before
+        anything moves. All robots terminate together at success, or are truncated together at `max_cycles`.
+        """
         self._require_reset()
         if not self.agents:
             raise RuntimeError("the episode is over (all robots terminated or truncated); call reset()")
@@ -149,7 +215,7 @@ class ChainEnv(ParallelEnv, EzPickle):
         self._analysis = analyse_chains(state)
         succeeded = self._track_path(state)
         reward = self._reward(state, self._analysis, succeeded)
-        truncated = self._steps >= self.config.max_cycles and not succeeded
+        truncated = self._steps >= self.max_cycles and not succeeded
         observations = self._observations(state)
         infos = self._infos(state)
         agents = self.possible_agents
@@ -183,7 +249,7 @@ class ChainEnv(ParallelEnv, EzPickle):
         """
         agents = self.agents
         if (type(actions) is dict and len(actions) == len(agents) == len(self.possible_agents)
-                and actions.keys() == self._action_spaces.keys()):
+                and actions.keys() == self.action_spaces.keys()):
             values = list(actions.values()) if list(actions) == agents else [actions[a] for a in agents]
             try:
                 stacked = np.array(values)
@@ -229,9 +295,14 @@ class ChainEnv(ParallelEnv, EzPickle):
         return dict(zip(self.possible_agents, obs))  # row views of one array, as before
 
     def _infos(self, state: WorldState) -> dict[str, dict]:
-        info = {"time": state.time, "path": self._analysis.has_path, "path_robots": self._analysis.path,
-                "path_since": self._path_since, "first_path_time": self._first_path_time,
-                "completion_time": self._completion_time}
+        """Every key always, with one type each (see the class docstring); a fresh `path_robots` array per step."""
+        path = self._analysis.path
+        path_robots = np.full(self.config.n_robots, NO_ROBOT, dtype=np.int64)  # (n,)
+        if path is not None:
+            path_robots[:len(path)] = path
+        info = {"time": state.time, "path": self._analysis.has_path, "path_robots": path_robots,
+                "path_since": _or_not_yet(self._path_since), "first_path_time": _or_not_yet(self._first_path_time),
+                "completion_time": _or_not_yet(self._completion_time)}
         return {agent: dict(info) for agent in self.possible_agents}
 
     def _require_reset(self) -> World:
@@ -255,6 +326,11 @@ class ChainEnv(ParallelEnv, EzPickle):
         return None
 
     def close(self) -> None:
+        """Close the human window, if one is open."""
         if self._window is not None:
             self._window.close()
             self._window = None
+
+
+def _or_not_yet(time: float | None) -> float:
+    return NOT_YET if time is None else time

@@ -1,7 +1,7 @@
-"""Named layouts of the observation and action vectors, and the colour vocabulary (SPEC 2-3).
+"""Named layouts of the observation, action and global-state vectors, and the colour vocabulary (SPEC 2-3).
 
-Code reads `obs[layout.ir]` or `layout.blob_view(obs, "red")` instead of magic indices. Both layouts work on one
-robot's vector (shape (size,)) and on a stack of them (shape (n, size)).
+Code reads `obs[layout.ir]` or `layout.blob_view(obs, "red")` instead of magic indices. The layouts work on one
+vector (shape (size,)) and on a stack of them (shape (..., size)).
 """
 
 from __future__ import annotations
@@ -41,6 +41,8 @@ def next_led(led: np.ndarray | int) -> np.ndarray | int:
 # Offsets inside one blob record.
 BLOB_COS, BLOB_SIN, BLOB_DISTANCE, BLOB_VALID = range(4)
 BLOB_FIELDS = 4
+FRONT_IR_HALF_ANGLE = 50.0
+"""Degrees either side of straight ahead within which an IR sensor counts as a front sensor (docs/model.md)."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,21 @@ class ObservationLayout:
     @property
     def ir(self) -> slice:
         return slice(0, self.ir_count)
+
+    @property
+    def ir_angles(self) -> np.ndarray:
+        """Direction of each IR sensor relative to the heading, radians (ir_count,): sensor 0 ahead, then CCW."""
+        return 2 * np.pi * np.arange(self.ir_count) / self.ir_count
+
+    @property
+    def front_ir(self) -> np.ndarray:
+        """Indices of the IR sensors within FRONT_IR_HALF_ANGLE of straight ahead, right to left (int64).
+
+        For 15 sensors (24 degrees apart) these are 13, 14, 0, 1, 2; for 8 (45 degrees apart) 7, 0, 1.
+        """
+        ahead = np.angle(np.exp(1j * self.ir_angles))  # wrapped to (-pi, pi]
+        front = np.flatnonzero(np.abs(ahead) <= np.radians(FRONT_IR_HALF_ANGLE) + 1e-9)
+        return front[np.argsort(ahead[front], kind="stable")].astype(np.int64)
 
     def blobs(self, colour: str) -> slice:
         """Slice of the K flat blob records of `colour` ('red', 'blue', 'green' or 'yellow')."""
@@ -83,6 +100,62 @@ class ObservationLayout:
     def led_of(self, obs: np.ndarray) -> np.ndarray:
         """The LED (as `Led` values) each observation says its robot shows."""
         return np.argmax(obs[..., self.own_led], axis=-1)
+
+
+ROBOT_STATE_FIELDS = (("position", 2), ("heading", 2), ("velocity", 2), ("spin", 1), ("led", len(Led)),
+                      ("ranges", len(CAMERA_COLOURS)))
+"""One robot's record in the global state: (name, width), in order."""
+WORLD_STATE_FIELDS = (("nest", 2), ("prey", 2), ("has_prey", 1), ("time", 1), ("path", 1), ("path_held", 1))
+"""The fields after the robots' records: (name, width), in order."""
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each part of the env's global state (`ChainEnv.state()`) lies: the true world, for critics.
+
+    [robot 0 record] ... [robot n-1 record] [nest (2)] [prey (2)] [has_prey] [time] [path] [path_held]
+    One robot's record, in the world frame: position (x, y, m), heading (cos, sin), velocity (vx, vy, m/s),
+    spin (rad/s, counter-clockwise positive), led (one-hot (4), `Led` order), ranges (perception range per
+    camera colour (4), CAMERA_COLOURS order, m). Then nest (x, y); prey (x, y), (0, 0) in the no-prey mode;
+    has_prey (1 or 0); time (simulated seconds since reset); path (1 while a path exists); path_held (seconds
+    the current path has held, 0 without one).
+    """
+
+    n_robots: int
+
+    @property
+    def robot_size(self) -> int:
+        return sum(width for _, width in ROBOT_STATE_FIELDS)
+
+    def robot_field(self, name: str) -> slice:
+        """Slice of field `name` inside one robot's record (see ROBOT_STATE_FIELDS)."""
+        return _field_slice(ROBOT_STATE_FIELDS, name, 0)
+
+    @property
+    def robots(self) -> slice:
+        """Slice of all robots' records in the flat state."""
+        return slice(0, self.n_robots * self.robot_size)
+
+    def robot_view(self, state: np.ndarray, name: str | None = None) -> np.ndarray:
+        """The robots' records as (..., n_robots, robot_size), or one field of them as (..., n_robots, width)."""
+        records = state[..., self.robots].reshape(*state.shape[:-1], self.n_robots, self.robot_size)
+        return records if name is None else records[..., self.robot_field(name)]
+
+    def field(self, name: str) -> slice:
+        """Slice of world field `name` in the flat state (see WORLD_STATE_FIELDS)."""
+        return _field_slice(WORLD_STATE_FIELDS, name, self.robots.stop)
+
+    @property
+    def size(self) -> int:
+        return self.robots.stop + sum(width for _, width in WORLD_STATE_FIELDS)
+
+
+def _field_slice(fields: tuple[tuple[str, int], ...], name: str, start: int) -> slice:
+    for field_name, width in fields:
+        if field_name == name:
+            return slice(start, start + width)
+        start += width
+    raise ValueError(f"unknown state field {name!r}; expected one of {tuple(f for f, _ in fields)}")
 
 
 class ActionLayout:

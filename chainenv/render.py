@@ -11,6 +11,7 @@ the robot's behaviour, coloured by `BEHAVIOUR_COLOURS[behaviour]`.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
@@ -129,6 +130,32 @@ def render_frame(state: WorldState, analysis: ChainAnalysis | None = None, size:
         canvas.segment(p + led_r * heading, p + (r - TICK_WIDTH / 2) * heading, TICK_WIDTH, HEADING)  # inside rim
         canvas.disc(p, led_r, LED_COLOURS[state.leds[i]])
     return canvas.image
+
+
+NO_WINDOW_DRIVERS = ("offscreen", "dummy")
+"""SDL video drivers that show nothing; SDL falls back to them when it finds no display."""
+
+
+def check_human_display() -> None:
+    """Refuse render_mode="human" where no window can show: pygame missing, or SDL finds no display.
+
+    A driver without a window is accepted only when asked for by name (SDL_VIDEODRIVER=dummy, e.g. in CI).
+    """
+    try:
+        import pygame
+    except ImportError:
+        raise RuntimeError('render_mode="human" needs pygame, which is not installed: pip install '
+                           'chainenv[render], or use render_mode="rgb_array"') from None
+    was_open = pygame.display.get_init()  # another window may be showing: leave it be
+    pygame.display.init()
+    driver = pygame.display.get_driver()
+    if not was_open:
+        pygame.display.quit()
+    if driver in NO_WINDOW_DRIVERS and os.environ.get("SDL_VIDEODRIVER") != driver:
+        shown = ", ".join(f"{name}={os.environ.get(name, 'unset')}" for name in ("DISPLAY", "WAYLAND_DISPLAY"))
+        raise RuntimeError(f'render_mode="human" found no display (SDL fell back to its {driver!r} video driver; '
+                           f'{shown}): use render_mode="rgb_array", or set SDL_VIDEODRIVER=dummy to run without '
+                           'a window')
 
 
 class HumanWindow:

@@ -40,6 +40,8 @@ class WorldState:
     ranges: np.ndarray  # (n, 4) perception range per camera colour, in CAMERA_COLOURS order
     nest: np.ndarray  # (2,)
     prey: np.ndarray | None  # (2,), None in the no-prey mode
+    velocities: np.ndarray  # (n, 2) robot centre velocities, m/s
+    spins: np.ndarray  # (n,) angular velocities, rad/s, counter-clockwise positive
 
     @property
     def n_robots(self) -> int:
@@ -51,8 +53,12 @@ class WorldState:
 
 
 def make_state(config: ChainEnvConfig, positions: np.ndarray, headings: np.ndarray, leds: np.ndarray,
-               ranges: np.ndarray, prey: np.ndarray | None, time: float = 0.0) -> WorldState:
-    """A `WorldState` from arrays (copied and frozen); used by `World` and for hand-placed scenes."""
+               ranges: np.ndarray, prey: np.ndarray | None, time: float = 0.0, *,
+               velocities: np.ndarray | None = None, spins: np.ndarray | None = None) -> WorldState:
+    """A `WorldState` from arrays (copied and frozen); used by `World` and for hand-placed scenes.
+
+    Velocities and spins default to zero: a placed scene starts at rest.
+    """
     n = config.n_robots
 
     def frozen(name: str, a: np.ndarray | None, dtype: type, shape: tuple[int, ...]) -> np.ndarray | None:
@@ -70,7 +76,10 @@ def make_state(config: ChainEnvConfig, positions: np.ndarray, headings: np.ndarr
     return WorldState(config=config, time=float(time), positions=frozen("positions", positions, np.float64, (n, 2)),
                       headings=frozen("headings", headings, np.float64, (n,)), leds=leds,
                       ranges=frozen("ranges", ranges, np.float64, (n, 4)),
-                      nest=frozen("nest", np.zeros(2), np.float64, (2,)), prey=frozen("prey", prey, np.float64, (2,)))
+                      nest=frozen("nest", np.zeros(2), np.float64, (2,)), prey=frozen("prey", prey, np.float64, (2,)),
+                      velocities=frozen("velocities", np.zeros((n, 2)) if velocities is None else velocities,
+                                        np.float64, (n, 2)),
+                      spins=frozen("spins", np.zeros(n) if spins is None else spins, np.float64, (n,)))
 
 
 def draw_prey_position(config: ChainEnvConfig, rng: np.random.Generator) -> np.ndarray | None:
@@ -84,6 +93,13 @@ def draw_prey_position(config: ChainEnvConfig, rng: np.random.Generator) -> np.n
         if np.all(np.abs(prey) <= limit):
             return prey
     raise ValueError(f"config field 'prey_distance' = {config.prey_distance!r}: no direction fits the arena")
+
+
+def range_bounds(config: ChainEnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Low and high of the per-robot camera ranges, each (4,) in CAMERA_COLOURS order: red, then the LED colours."""
+    red = np.array([colour == "red" for colour in CAMERA_COLOURS])
+    return (np.where(red, config.red_range_min, config.led_range_min),
+            np.where(red, config.red_range_max, config.led_range_max))
 
 
 def draw_ranges(config: ChainEnvConfig, rng: np.random.Generator) -> np.ndarray:
@@ -200,6 +216,8 @@ class World:
         self._finite = kernels.all_finite(self._records)
         self.headings = _frozen(self._records[:, 0])  # (n,)
         self.positions = _frozen(self._records[:, 1:3])  # (n, 2)
+        self.velocities = _frozen(self._records[:, 3:5])  # (n, 2)
+        self.spins = _frozen(self._records[:, 5])  # (n,)
 
     def step(self, wheels: np.ndarray, leds: np.ndarray) -> None:
         """Advance one control step. wheels: (n, 2) in [-1, 1] of max speed; leds: (n,) `Led` values.
@@ -230,10 +248,11 @@ class World:
         leds = self.leds
         if not (self._finite and self._leds_valid and leds.shape == (self.config.n_robots,)):
             # let the validating constructor say what is wrong
-            return make_state(self.config, self.positions, self.headings, leds, self.ranges, self.prey, self.time)
+            return make_state(self.config, self.positions, self.headings, leds, self.ranges, self.prey, self.time,
+                              velocities=self.velocities, spins=self.spins)
         return WorldState(config=self.config, time=float(self.time), positions=self.positions,
                           headings=self.headings, leds=leds, ranges=self._frozen_ranges, nest=self._frozen_nest,
-                          prey=self._frozen_prey)
+                          prey=self._frozen_prey, velocities=self.velocities, spins=self.spins)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

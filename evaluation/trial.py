@@ -99,9 +99,9 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
         step += 1
     info = infos[env.possible_agents[0]]
     return TrialResult(setup=setup, seed=seed, policy_seed=policy_seed, time_limit=time_limit, success=terminated,
-                       completion_time=info["completion_time"] if terminated else None,
-                       first_path_time=info["first_path_time"],
-                       path_robots=tuple(int(r) for r in info["path_robots"]) if terminated else None,
+                       completion_time=chainenv.reached(info["completion_time"]) if terminated else None,
+                       first_path_time=chainenv.reached(info["first_path_time"]),
+                       path_robots=chainenv.path_of(info["path_robots"]) if terminated else None,
                        steps=step, sim_time=round(step * config.control_dt, 9), samples=tuple(samples),
                        wall_time=time.perf_counter() - start)
 

@@ -18,7 +18,7 @@ from pettingzoo.utils import BaseParallelWrapper
 
 from chainenv.layout import Led, ObservationLayout, make_actions, next_led
 from policies import schemas
-from policies.controller import FRONT_IR, REACHED, previous_led
+from policies.controller import REACHED, previous_led
 from policies.perception import RED, Perception
 
 EXECUTOR_SEED_STREAM = 0xBE4A  # separates the executor's draws from the env's when both come from one seed
@@ -41,7 +41,7 @@ class BehaviourExecutor:
         self.layout = layout
         angles = 2 * np.pi * np.arange(layout.ir_count) / layout.ir_count
         self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
-        self._front_ir = [i % layout.ir_count for i in FRONT_IR]
+        self._front_ir = layout.front_ir
         self._rng = np.random.default_rng()
         self.reset(0)
 
@@ -114,6 +114,7 @@ class BehaviourActions(BaseParallelWrapper):
         self.decision_steps = decision_steps
         self.executor = BehaviourExecutor(env.layout)
         self._action_space = Discrete(len(Primitive))
+        self.action_spaces = dict.fromkeys(env.possible_agents, self._action_space)  # not the wrapped env's
         self._observations: dict[str, np.ndarray] | None = None
 
     def action_space(self, agent: str) -> Discrete:

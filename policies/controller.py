@@ -20,7 +20,6 @@ PREY_FINISH_DISTANCE = 0.30  # explore -> finished when the prey is seen closer 
 FINISHED_HOLD = 0.26  # a finished robot closes in on the prey until its centre is this near
 REACHED = 0.35  # an explorer this close to the member it follows goes on to the next one
 NEST_ARRIVAL = 0.35  # a homeward explorer following blue this close, seeing no yellow, is at the nest
-FRONT_IR = (13, 14, 0, 1, 2)  # the sensors within 50 degrees of straight ahead (for 15 sensors)
 FOLDED = np.radians(60.0)  # a member whose two neighbours are closer together than this (in angle) leaves
 
 
@@ -62,7 +61,7 @@ class ChainController:
         self.layout = layout or ObservationLayout(ir_count=15, blobs_per_colour=4)
         angles = 2 * np.pi * np.arange(self.layout.ir_count) / self.layout.ir_count
         self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
-        self._front_ir = np.array([i % self.layout.ir_count for i in FRONT_IR], dtype=np.int64)
+        self._front_ir = self.layout.front_ir  # (k,) the sensors within 50 degrees of straight ahead
         self._seed = seed
         self.use_kernels = use_kernels
         self._kernel_constants = self._constants()

@@ -92,8 +92,9 @@ def run_episode(env: chainenv.ChainEnv, controller: ChainController, seed: int, 
     info = infos[env.possible_agents[0]]
     counts = np.bincount(controller.behaviours, minlength=len(Behaviour))
     return EpisodeOutcome(success=bool(terminated.get(env.possible_agents[0], False)),
-                          completion_time=info["completion_time"], first_path_time=info["first_path_time"],
-                          path_robots=info["path_robots"], sim_time=info["time"],
+                          completion_time=chainenv.reached(info["completion_time"]),
+                          first_path_time=chainenv.reached(info["first_path_time"]),
+                          path_robots=chainenv.path_of(info["path_robots"]), sim_time=info["time"],
                           behaviour_counts={b.name.lower(): int(counts[b]) for b in Behaviour})
 
 

@@ -1,6 +1,7 @@
 """The env against PettingZoo's own API tests, plus seeding, pickling and bad input."""
 
 import pickle
+import sys
 
 import cloudpickle
 import numpy as np
@@ -142,7 +143,7 @@ def test_refused_step_leaves_the_episode_untouched():
 
 def test_out_of_range_actions_are_clipped():
     scene = Scene(positions=np.array([[0.0, -1.0]]), headings=np.array([0.0]))
-    fast, slow = chainenv.parallel_env(n_robots=1), chainenv.parallel_env(n_robots=1)
+    fast, slow = (chainenv.parallel_env(n_robots=1, prey_distance=None) for _ in range(2))
     fast.reset(seed=0, options={"scene": scene})
     slow.reset(seed=0, options={"scene": scene})
     for _ in range(10):
@@ -193,3 +194,190 @@ def test_render_shows_robots_where_the_world_has_them():
         col, row = int((x + 2.5) * 120), int((2.5 - y) * 120)
         patch = frame[row - 6:row + 7, col - 6:col + 7].reshape(-1, 3)
         assert (patch == ROBOT_BODY).all(axis=1).any()
+
+
+# --- the global state (issue 14) ---
+
+def test_state_is_the_true_world_in_its_layout():
+    env = chainenv.parallel_env(n_robots=4, prey_distance=1.2)
+    env.reset(seed=2)
+    for _ in range(10):
+        env.step({a: make_action(1.0, 0.6, "green") for a in env.agents})
+    state, world = env.state(), env.world_state
+    layout = env.state_layout
+    assert state.dtype == np.float32 and state.shape == env.state_space.shape == (layout.size,)
+    assert env.state_space.contains(state)
+    robot = layout.robot_view(state)  # (n, robot_size)
+    assert robot.shape == (4, layout.robot_size)
+    assert np.allclose(layout.robot_view(state, "position"), world.positions, atol=1e-6)
+    assert np.allclose(layout.robot_view(state, "heading"),
+                       np.stack([np.cos(world.headings), np.sin(world.headings)], axis=1), atol=1e-6)
+    bodies = env._world.bodies  # pymunk, the physics of record
+    assert np.allclose(layout.robot_view(state, "velocity"), [tuple(b.velocity) for b in bodies], atol=1e-6)
+    assert np.allclose(layout.robot_view(state, "spin")[:, 0], [b.angular_velocity for b in bodies], atol=1e-6)
+    assert np.linalg.norm(world.velocities, axis=1).min() > 0.05  # moving: the velocities are not zeros
+    assert np.array_equal(np.argmax(layout.robot_view(state, "led"), axis=1), world.leds)
+    assert np.allclose(layout.robot_view(state, "ranges"), world.ranges, atol=1e-6)
+    assert np.allclose(state[layout.field("prey")], world.prey) and state[layout.field("has_prey")] == 1
+    assert np.array_equal(state[layout.field("nest")], [0, 0])
+    assert state[layout.field("time")] == pytest.approx(1.2)
+
+
+def test_state_tracks_the_path_and_how_long_it_held():
+    env = chainenv.parallel_env(n_robots=1, prey_distance=0.6, success_hold_time=1.2)
+    env.reset(seed=0, options={"scene": Scene(positions=np.array([[0.3, 0.0]]), headings=np.zeros(1),
+                                              prey=np.array([0.6, 0.0]), ranges=np.array([[0.8, 0.5, 0.5, 0.5]]))})
+    layout = env.state_layout
+    assert env.state()[layout.field("path")] == 0 and env.state()[layout.field("path_held")] == 0
+    for step in range(1, 6):
+        env.step({"robot_0": make_action(0, 0, "green")})  # the path forms at step 1
+        assert env.state()[layout.field("path")] == 1
+        assert env.state()[layout.field("path_held")] == pytest.approx(0.12 * (step - 1), abs=1e-5)
+
+
+def test_state_without_prey_and_before_reset():
+    env = chainenv.parallel_env(n_robots=2, prey_distance=None)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.state()
+    env.reset(seed=0)
+    state = env.state()
+    assert state[env.state_layout.field("has_prey")] == 0 and not state[env.state_layout.field("prey")].any()
+    assert env.state_space.contains(state)
+
+
+@pytest.mark.parametrize("fields", [dict(n_robots=3), dict(n_robots=2, prey_distance=None, ir_count=8)])
+def test_pettingzoo_state_test(fields):
+    from pettingzoo.test import state_test
+
+    state_test(chainenv.env(**fields), chainenv.parallel_env(**fields), num_cycles=20)
+
+
+def test_state_layout_is_documented_field_by_field():
+    from chainenv.layout import ROBOT_STATE_FIELDS, WORLD_STATE_FIELDS
+
+    doc = chainenv.StateLayout.__doc__
+    for name, _ in ROBOT_STATE_FIELDS + WORLD_STATE_FIELDS:
+        assert f"{name} (" in doc, name
+    with pytest.raises(ValueError, match="unknown state field 'speed'"):
+        chainenv.StateLayout(3).field("speed")
+
+
+# --- infos with a fixed type per key (issue 14) ---
+
+def infos_of_an_episode_with_a_path():
+    env = chainenv.parallel_env(n_robots=2, prey_distance=0.6, success_hold_time=0.6)
+    scene = Scene(positions=np.array([[0.3, 0.0], [-1.0, -1.0]]), headings=np.zeros(2), prey=np.array([0.6, 0.0]),
+                  ranges=np.tile([0.8, 0.5, 0.5, 0.5], (2, 1)))
+    _, info = env.reset(seed=0, options={"scene": scene})
+    seen = [info]
+    for led in ["off", "off", "green", "off", "green", "green", "green", "green", "green", "green"]:
+        *_, info = env.step({"robot_0": make_action(0, 0, led), "robot_1": make_action(0, 0, "off")})
+        seen.append(info)
+    return env, seen
+
+
+def test_infos_have_one_type_and_shape_per_key_and_no_none():
+    env, seen = infos_of_an_episode_with_a_path()
+    assert not env.agents  # the episode ended in success, so every stage of the infos was seen
+    first = seen[0]["robot_0"]
+    for infos in seen:
+        for agent in env.possible_agents:
+            info = infos[agent]
+            assert info.keys() == first.keys()
+            for key, value in info.items():
+                assert value is not None, key
+                assert type(value) is type(first[key]), key
+                assert np.shape(value) == np.shape(first[key]), key
+    assert first["path_robots"].dtype == np.int64 and first["path_robots"].shape == (2,)
+    stacked = {key: np.stack([infos["robot_0"][key] for infos in seen]) for key in first}  # every key stacks
+    assert stacked["path_robots"].shape == (len(seen), 2)
+    assert list(stacked["path"]) == [False, False, False, True, False] + [True] * 6
+    assert stacked["path_robots"][3].tolist() == [0, chainenv.NO_ROBOT]
+    assert stacked["path_robots"][4].tolist() == [chainenv.NO_ROBOT] * 2
+    assert stacked["first_path_time"][:3].tolist() == [chainenv.NOT_YET] * 3
+    assert stacked["first_path_time"][3:] == pytest.approx(0.36)
+    assert stacked["path_since"].tolist()[4] == chainenv.NOT_YET and stacked["path_since"][5] == pytest.approx(0.6)
+    assert stacked["completion_time"][:-1].tolist() == [chainenv.NOT_YET] * 10
+    assert stacked["completion_time"][-1] == pytest.approx(0.6)
+
+
+def test_info_helpers_give_none_for_not_yet():
+    assert chainenv.reached(chainenv.NOT_YET) is None and chainenv.reached(0.0) == 0.0
+    assert chainenv.path_of(np.array([3, 1, -1, -1])) == (3, 1)
+    assert chainenv.path_of(np.full(4, chainenv.NO_ROBOT)) is None
+
+
+def test_pettingzoo_seed_test_compares_infos():
+    from pettingzoo.test import parallel_seed_test
+
+    parallel_seed_test(lambda: chainenv.parallel_env(n_robots=3, prey_distance=0.6), num_cycles=100)
+
+
+# --- PettingZoo attributes and the spec (issue 14) ---
+
+def test_space_dicts_are_the_per_agent_spaces():
+    env = chainenv.parallel_env(n_robots=3)
+    assert list(env.observation_spaces) == list(env.action_spaces) == env.possible_agents
+    for agent in env.possible_agents:
+        assert env.observation_spaces[agent] is env.observation_space(agent)
+        assert env.action_spaces[agent] is env.action_space(agent)
+
+
+def test_max_cycles_set_after_construction_truncates_and_survives_pickling():
+    env = chainenv.parallel_env(n_robots=2, prey_distance=None)
+    env.max_cycles = 7
+    assert env.config.max_cycles == 7
+    for copy in (env, pickle.loads(pickle.dumps(env))):
+        copy.reset(seed=0)
+        steps = 0
+        while copy.agents:
+            _, _, terminations, truncations, _ = copy.step({a: make_action(0, 0, "off") for a in copy.agents})
+            steps += 1
+        assert steps == 7 and all(truncations.values()) and not any(terminations.values())
+    with pytest.raises(ValueError, match="'max_cycles' = 0"):
+        env.max_cycles = 0
+
+
+def test_the_class_docstring_is_the_env_spec():
+    doc = chainenv.ChainEnv.__doc__
+    for part in ("Observation", "Action", "Reward", "Termination", "Truncation", "Infos", "State", "Render"):
+        assert f"{part} " in doc or f"{part}:" in doc or f"{part} (" in doc, part
+    env = chainenv.parallel_env(n_robots=2)
+    _, infos = env.reset(seed=0)
+    for key in infos["robot_0"]:
+        assert key in doc, key  # every info key is explained
+    for method in (chainenv.ChainEnv.reset, chainenv.ChainEnv.step, chainenv.ChainEnv.state):
+        assert method.__doc__ and len(method.__doc__) > 40
+
+
+# --- render_mode="human" refused where it cannot show (issue 14) ---
+
+def test_human_render_without_a_display_is_refused_at_construction(monkeypatch):
+    if sys.platform != "linux":
+        pytest.skip("display discovery by DISPLAY / WAYLAND_DISPLAY is a Linux matter")
+    pytest.importorskip("pygame")
+    for name in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER"):
+        monkeypatch.delenv(name, raising=False)
+    with pytest.raises(RuntimeError, match="no display") as err:
+        chainenv.parallel_env(n_robots=2, render_mode="human")
+    assert "\n" not in str(err.value) and "rgb_array" in str(err.value)
+
+
+def test_human_render_without_pygame_is_refused_and_rgb_array_still_works(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pygame", None)  # `import pygame` now raises ImportError
+    with pytest.raises(RuntimeError, match="needs pygame") as err:
+        chainenv.parallel_env(n_robots=2, render_mode="human")
+    assert "\n" not in str(err.value)
+    env = chainenv.parallel_env(n_robots=2, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (600, 600, 3) and frame.dtype == np.uint8 and frame.std() > 0
+
+
+def test_human_render_with_a_driver_asked_for_by_name_runs(monkeypatch):
+    pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    env = chainenv.parallel_env(n_robots=2, render_mode="human")
+    env.reset(seed=0)
+    assert env.render() is None
+    env.close()

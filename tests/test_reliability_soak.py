@@ -68,9 +68,9 @@ def instrumented_trial(report: dict) -> TrialResult:
     report["rss_end_kb"] = rss_kb()
     info = infos[env.possible_agents[0]]
     return TrialResult(setup=SETUP, seed=SEED, policy_seed=policy_seed, time_limit=TIME_LIMIT, success=terminated,
-                       completion_time=info["completion_time"] if terminated else None,
-                       first_path_time=info["first_path_time"],
-                       path_robots=tuple(int(r) for r in info["path_robots"]) if terminated else None,
+                       completion_time=chainenv.reached(info["completion_time"]) if terminated else None,
+                       first_path_time=chainenv.reached(info["first_path_time"]),
+                       path_robots=chainenv.path_of(info["path_robots"]) if terminated else None,
                        steps=step, sim_time=round(step * config.control_dt, 9), samples=tuple(samples))
 
 
