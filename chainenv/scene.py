@@ -110,5 +110,5 @@ def _check_ranges(ranges: np.ndarray, config: ChainEnvConfig) -> None:
         i, k = (int(v) for v in bad[0])
         colour = CAMERA_COLOURS[k]
         fields = "red_range_min/max" if colour == "red" else "led_range_min/max"
-        raise ValueError(f"scene ranges: robot {i}'s {colour} range {ranges[i, k]!r} lies outside the config's "
-                         f"[{low[k]!r}, {high[k]!r}] ({fields})")
+        raise ValueError(f"scene ranges: robot {i}'s {colour} range {float(ranges[i, k])!r} lies outside the "
+                         f"config's [{float(low[k])!r}, {float(high[k])!r}] ({fields})")

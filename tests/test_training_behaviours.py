@@ -34,6 +34,8 @@ def test_action_space_is_discrete_five_and_bad_primitives_are_refused():
     env = placed([[1.0, 1.0]])
     assert env.action_space("robot_0").n == len(Primitive) == 5
     assert env.observation_space("robot_0") == env.unwrapped.observation_space("robot_0")
+    assert env.action_spaces == {"robot_0": env.action_space("robot_0")}  # the wrapper's, not the env's Box
+    assert env.observation_spaces == env.unwrapped.observation_spaces
     with pytest.raises(ValueError, match="primitives"):
         env.step({"robot_0": 7})
     with pytest.raises(ValueError, match="no action"):
