@@ -150,7 +150,7 @@ class ChainEnv(ParallelEnv, EzPickle):
     # --- true state, for evaluation and rendering (controllers must not use it) ---
     @property
     def world_state(self) -> WorldState:
-        """Read-only snapshot of the true state: poses, LEDs, perception ranges, nest and prey."""
+        """Read-only snapshot of the true state: poses, velocities, LEDs, perception ranges, nest and prey."""
         return self._require_reset().state()
 
     @property
