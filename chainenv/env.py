@@ -1,8 +1,9 @@
 """The arena as a PettingZoo ParallelEnv: N s-bots, one shared team reward, success after a path held for 100 s.
 
 The env only glues the parts together: `World` (physics), `sensors.observe` (observations), `path.analyse_chains`
-(success), `TeamReward` and the renderer. All robots stay alive for the whole episode; they all terminate together
-on success and are all truncated at `max_cycles`.
+(success), `TeamReward`, `state.global_state` (the state for critics), `scene.check_scene` (hand-placed starts) and
+the renderer. All robots stay alive for the whole episode; they all terminate together on success and are all
+truncated at `max_cycles`. The class docstring is the env's spec.
 """
 
 from __future__ import annotations

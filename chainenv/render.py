@@ -147,7 +147,11 @@ def check_human_display() -> None:
         raise RuntimeError('render_mode="human" needs pygame, which is not installed: pip install '
                            'chainenv[render], or use render_mode="rgb_array"') from None
     was_open = pygame.display.get_init()  # another window may be showing: leave it be
-    pygame.display.init()
+    try:
+        pygame.display.init()
+    except pygame.error as error:  # e.g. SDL_VIDEODRIVER=x11 and no X server
+        raise RuntimeError(f'render_mode="human" found no display: SDL says {str(error)!r}; use '
+                           'render_mode="rgb_array"') from None
     driver = pygame.display.get_driver()
     if not was_open:
         pygame.display.quit()

@@ -363,6 +363,17 @@ def test_human_render_without_a_display_is_refused_at_construction(monkeypatch):
     assert "\n" not in str(err.value) and "rgb_array" in str(err.value)
 
 
+def test_human_render_with_an_unusable_driver_asked_for_is_refused_at_construction(monkeypatch):
+    if sys.platform != "linux":
+        pytest.skip("x11 is the Linux display driver")
+    pytest.importorskip("pygame")
+    for name in ("DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("SDL_VIDEODRIVER", "x11")  # no X server to talk to
+    with pytest.raises(RuntimeError, match="no display: SDL says"):
+        chainenv.parallel_env(n_robots=2, render_mode="human")
+
+
 def test_human_render_without_pygame_is_refused_and_rgb_array_still_works(monkeypatch):
     monkeypatch.setitem(sys.modules, "pygame", None)  # `import pygame` now raises ImportError
     with pytest.raises(RuntimeError, match="needs pygame") as err:
