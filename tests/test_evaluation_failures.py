@@ -47,6 +47,7 @@ def staged_breaks(policy, steps=40, yellow_range=0.6, headings=(0.0, 0.0, 0.0)):
     env = chainenv.parallel_env(n_robots=3, prey_distance=0.9, ir_noise=0.0, camera_distance_noise=0.0,
                                 camera_bearing_noise=0.0)
     ranges = np.full((3, 4), 0.6)
+    ranges[:, 0] = 0.8  # red
     ranges[0, 3] = yellow_range  # robot 0's range for yellow: how far it sees robot 1
     scene = chainenv.Scene(positions=np.array([[0.3, 0.0], [0.6, 0.0], [-1.5, -1.5]]),
                            headings=np.array(headings), prey=PREY, ranges=ranges)
