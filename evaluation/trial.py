@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import math
 import time
@@ -41,10 +40,13 @@ def source_digest(root: Path) -> str:
     return digest.hexdigest()[:12]
 
 
-@functools.lru_cache(maxsize=1)
 def code_digest() -> str:
-    """`source_digest` of the code this process runs (computed once: the code it imported at start)."""
-    return source_digest(_ROOT)
+    """`source_digest` of the code this process runs, taken when this module was imported (with the env), so that
+    an edit made while a long run goes on cannot relabel the trials of the code it had loaded."""
+    return _CODE_DIGEST
+
+
+_CODE_DIGEST = source_digest(_ROOT)
 
 
 def code_version() -> str:
