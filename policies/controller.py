@@ -127,7 +127,7 @@ class ChainController:
                   "obstacle_ir": schemas.OBSTACLE_IR, "successor_distance": schemas.SUCCESSOR_DISTANCE,
                   "tail_prey_pull": m.tail_prey_pull, "max_turn": schemas.MAX_TURN,
                   "turn_saturation": schemas.TURN_SATURATION, "orbit_radius": m.orbit_radius,
-                  "finished_reach": m.finished_reach}
+                  "finished_reach": m.finished_reach, "prey_join_distance": m.prey_join_distance}
         return np.array([values[name] for name in controller_kernels.CONSTANT_NAMES], dtype=np.float64)
 
     def _stack(self, observations: dict[str, np.ndarray]) -> np.ndarray:
@@ -172,9 +172,9 @@ class ChainController:
         finish = explore & prey_seen & (p.distance[:, RED] < PREY_FINISH_DISTANCE)
         self._become(finish, FINISHED)
         # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer heads for it and joins as the
-        # next member of the chain it follows where it would otherwise leave chain spacing of that member.
+        # next member of the chain it follows where it would otherwise leave `prey_join_distance` of that member.
         join_at_prey = (explore & prey_seen & ~finish & p.sees(self.follow)
-                        & (p.distance_to(self.follow) > self.model.chain_spacing))
+                        & (p.distance_to(self.follow) > self.model.prey_join_distance))
         self._become(join_at_prey, CHAIN)
         explore = explore & ~finish & ~join_at_prey
         reacquire = explore & ~p.sees(self.follow)

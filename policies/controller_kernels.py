@@ -38,13 +38,13 @@ if (_layout.CAMERA_COLOURS != ("red", "blue", "green", "yellow") or _layout.BLOB
 CONSTANT_NAMES = ("p_explore_to_chain", "p_chain_to_explore", "prey_finish_distance", "finished_hold", "reached",
                   "nest_arrival", "cos_folded", "chain_spacing", "spacing_deadband", "cos_align_below",
                   "avoid_gain", "align_gain", "stop_below", "obstacle_ir", "successor_distance", "tail_prey_pull",
-                  "max_turn", "turn_saturation", "orbit_radius", "finished_reach")
-if len(CONSTANT_NAMES) != 20:
+                  "max_turn", "turn_saturation", "orbit_radius", "finished_reach", "prey_join_distance")
+if len(CONSTANT_NAMES) != 21:
     raise ImportError("CONSTANT_NAMES and the positions below must list the same constants")
 # positions in the constants array, in CONSTANT_NAMES order
 (P_JOIN, P_LEAVE, PREY_FINISH, FINISHED_HOLD, REACHED, NEST_ARRIVAL, COS_FOLDED, CHAIN_SPACING,
  SPACING_DEADBAND, COS_ALIGN_BELOW, AVOID_GAIN, ALIGN_GAIN, STOP_BELOW, OBSTACLE_IR, SUCCESSOR_DISTANCE,
- TAIL_PREY_PULL, MAX_TURN, TURN_SATURATION, ORBIT_RADIUS, FINISHED_REACH) = range(20)
+ TAIL_PREY_PULL, MAX_TURN, TURN_SATURATION, ORBIT_RADIUS, FINISHED_REACH, PREY_JOIN) = range(21)
 
 
 @_jit
@@ -82,7 +82,7 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
     """Fig. 4's transitions of every robot (`ChainController.transition`), in place on behaviour, follow and
     homeward. Returns whether any robot now searches (the reference then draws the search walk's numbers)."""
     p_join, p_leave, prey_finish, reached_below = c[P_JOIN], c[P_LEAVE], c[PREY_FINISH], c[REACHED]
-    nest_arrival, cos_folded, chain_spacing = c[NEST_ARRIVAL], c[COS_FOLDED], c[CHAIN_SPACING]
+    nest_arrival, cos_folded, prey_join = c[NEST_ARRIVAL], c[COS_FOLDED], c[PREY_JOIN]
     successor_distance = c[SUCCESSOR_DISTANCE]
     any_search = False
     for i in range(obs.shape[0]):
@@ -107,7 +107,7 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
                 behaviour[i] = SEARCH
             else:
                 _explore_transition(obs, i, ir_count, k, behaviour, follow, homeward, nearest_chain, join_draw[i],
-                                    p_join, prey_finish, reached_below, nest_arrival, chain_spacing)
+                                    p_join, prey_finish, reached_below, nest_arrival, prey_join)
         else:  # CHAIN or FINISHED
             f = follow[i]
             if not _sees(obs, i, ir_count, k, f):
@@ -129,14 +129,14 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
 @_jit
 def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
                         homeward: np.ndarray, nearest_chain: int, join_draw: float, p_join: float,
-                        prey_finish: float, reached_below: float, nest_arrival: float, chain_spacing: float) -> None:
+                        prey_finish: float, reached_below: float, nest_arrival: float, prey_join: float) -> None:
     """One explorer that sees a chain colour: finish, join at the prey, go on along the chain, join at the tail,
     or arrive at the nest (`ChainController._explore_transitions`). A homeward explorer ignores the prey."""
     if not homeward[i] and _sees(obs, i, ir_count, k, RED):
         if _nearest(obs, i, ir_count, k, RED, 2) < prey_finish:
             behaviour[i] = FINISHED
             return
-        if _sees(obs, i, ir_count, k, follow[i]) and _nearest(obs, i, ir_count, k, follow[i], 2) > chain_spacing:
+        if _sees(obs, i, ir_count, k, follow[i]) and _nearest(obs, i, ir_count, k, follow[i], 2) > prey_join:
             behaviour[i] = CHAIN
             return
     if not _sees(obs, i, ir_count, k, follow[i]):

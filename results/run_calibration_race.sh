@@ -9,10 +9,10 @@ P="p_explore_to_chain=0.125,p_chain_to_explore=0.00390625"
 .venv/bin/python -m evaluation race --setups 10x1.8 10x2.4 --seeds 0-99 --joint --block 10 --first-test 20 \
     --db results/calibration/race.db --out results/calibration --workers 2 --policies \
     "reference:$P" \
-    "reference:$P,finished_reach=0.375" \
+    "reference:$P,prey_join_distance=0.375" \
     "reference:$P,orbit_radius=0.22" \
-    "reference:$P,align_gain=1.0" \
-    "reference:$P,spacing_deadband=0.0" \
-    "reference:$P,tail_prey_pull=1.0" \
+    "reference:$P,finished_reach=0.375" \
+    "reference:$P,prey_join_distance=0.375,finished_reach=0.375" \
     "reference:$P,align_gain=1.0,spacing_deadband=0.0" \
-    "reference:$P,finished_reach=0.375,orbit_radius=0.22,align_gain=1.0,spacing_deadband=0.0"
+    "reference:$P,tail_prey_pull=1.0" \
+    "reference:$P,prey_join_distance=0.375,finished_reach=0.375,orbit_radius=0.22,align_gain=1.0,spacing_deadband=0.0"

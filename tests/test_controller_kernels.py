@@ -19,12 +19,12 @@ from policies.params import DEFAULT_PARAMS as D
 
 MEMORY = ("behaviour", "follow", "homeward", "circle_sign", "turn_steps", "turn_sign")
 OTHER_PARAMS = dict(chain_spacing=0.27, spacing_deadband=0.02, orbit_radius=0.22, align_gain=0.9, tail_prey_pull=0.2,
-                    finished_reach=0.375)
+                    finished_reach=0.375, prey_join_distance=0.375)
 """A second set of the unpublished distances and gains: the kernels must follow the reference for any set."""
 THRESHOLDS = (controller.PREY_FINISH_DISTANCE, controller.FINISHED_HOLD, controller.REACHED,
               controller.NEST_ARRIVAL, D.chain_spacing, D.chain_spacing - D.spacing_deadband, D.finished_reach,
               schemas.SUCCESSOR_DISTANCE, OTHER_PARAMS["chain_spacing"], OTHER_PARAMS["finished_reach"],
-              OTHER_PARAMS["chain_spacing"] - OTHER_PARAMS["spacing_deadband"])
+              OTHER_PARAMS["chain_spacing"] - OTHER_PARAMS["spacing_deadband"], D.prey_join_distance)
 
 
 def pair(layout: ObservationLayout, agents: list[str], seed: int, p: tuple[float, float] = (0.125, 0.004),
