@@ -59,6 +59,9 @@ def run_failures(policy: PolicySpec, setups: list[Setup], seeds: list[int], time
     todo = [(s, seed) for s in setups for seed in seeds if _key(policy, s, seed, time_limit) not in done]
     workers = workers or os.cpu_count() or 1
     if todo:
+        if lines.exists() and lines.stat().st_size and not lines.read_bytes().endswith(b"\n"):
+            with lines.open("a") as sink:  # a line cut short by a kill: end it, so the next record starts afresh
+                sink.write("\n")
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(min(workers, len(todo)), mp_context=context) as pool, lines.open("a") as sink:
             futures = [pool.submit(trace_trial, policy, s, seed, time_limit) for s, seed in todo]

@@ -105,3 +105,21 @@ def test_two_members_drifting_apart_is_link_stretched():
     result = staged_breaks(Script(at=1, who=0, wheels=(1.0, 1.0)), yellow_range=0.4,
                            headings=(-np.pi / 2, 0.0, 0.0))
     assert [b.cause for b in result.breaks] == ["link stretched"]
+
+
+def test_the_failures_command_resumes_and_summarises(tmp_path):
+    import json
+
+    from evaluation import PolicySpec, Setup
+    from evaluation.failure_report import run_failures
+
+    lines, summary = run_failures(PolicySpec("reference"), [Setup(5, 0.6)], [0, 1], 200.0, tmp_path, workers=1)
+    first = lines.read_text().splitlines()
+    assert len(first) == 2 and {json.loads(x)["seed"] for x in first} == {0, 1}
+    with lines.open("a") as f:
+        f.write('{"cut short by a kill')  # a half-written last line
+    run_failures(PolicySpec("reference"), [Setup(5, 0.6)], [0, 1, 2], 200.0, tmp_path, workers=1)
+    kept = lines.read_text().splitlines()
+    assert kept[2] == '{"cut short by a kill', "the cut line is left as it was, and ignored"
+    assert sorted(json.loads(x)["seed"] for x in kept[:2] + kept[3:]) == [0, 1, 2], "only seed 2 was run again"
+    assert "| 5x0.6 | 3 |" in summary.read_text()
