@@ -9,8 +9,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 import chainenv
+from policies.paper_pair import PAPER_PAIR
 
-PAPER_BEST = (0.125, 0.004)  # P(e->c), P(c->e): the paper's best parameters for (N, D) = (10, 1.8)
 REPEATS = 3  # timed blocks per measurement; the best block is reported
 
 
@@ -46,7 +46,7 @@ class ControllerDriver:
     def __init__(self, env: chainenv.ChainEnv, seed: int = 0) -> None:
         from policies import ChainController
 
-        self.controller = ChainController(*PAPER_BEST, layout=env.layout)
+        self.controller = ChainController(*PAPER_PAIR, layout=env.layout)
 
     def reset(self, env: chainenv.ChainEnv, seed: int) -> None:
         self.controller.reset(list(env.possible_agents), seed)

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import importlib
+import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from evaluation.policies import PolicySpec, PolicyUnavailable
@@ -13,6 +17,7 @@ from evaluation.presets import PRESETS
 from evaluation.setups import Setup, parse_setup
 from evaluation.store import Store, StoreError
 from evaluation.sweep import Backend, SweepError, make_cells, run_sweep
+from policies.config_options import HelpFormatter, add_set_option, overrides_from
 
 
 def policy_arg(text: str) -> PolicySpec:
@@ -84,17 +89,36 @@ def positive(kind: type) -> Any:
     return parse
 
 
+OWNED_FIELDS = {"n_robots": "--setups", "prey_distance": "--setups", "max_cycles": "--time-limit"}
+"""Config fields the sweep and compare commands set through their own options (refused in --set)."""
+
+
+def config_arg(text: str) -> dict[str, Any]:
+    """A JSON object of config overrides, as a report lists them: '{}' or '{"max_speed": 0.25}'."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        value = None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a JSON object of config overrides, e.g. '{{}}' or "
+                                         "'{\"max_speed\": 0.25}'")
+    return value
+
+
 def _runner_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=positive(int), help="worker processes (default: one per core; 1 = in-process)")
     p.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                    help="run cells as Ray tasks: a local Ray, or the cluster at ADDRESS (e.g. auto, ray://host:10001)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_set_option(p, OWNED_FIELDS)
+    p.set_defaults(subparser=p)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m evaluation", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    sweep = sub.add_parser("sweep", help="run a preset or a grid of cells into a results DB (resumes)")
+    sweep = sub.add_parser("sweep", help="run a preset or a grid of cells into a results DB (resumes)",
+                           formatter_class=HelpFormatter)
     sweep.add_argument("--preset", choices=sorted(PRESETS), help="; ".join(f"{k}: {v.description}"
                                                                           for k, v in PRESETS.items()))
     sweep.add_argument("--policies", nargs="+", type=policy_arg, metavar="SPEC", help="instead of a preset")
@@ -108,7 +132,10 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("db", type=Path)
     report.add_argument("--out", required=True, type=Path)
     report.add_argument("--policy", help="the policy to report (default: reference, else the most common)")
-    compare = sub.add_parser("compare", help="two or more policies on the same setups and seeds")
+    report.add_argument("--config", type=config_arg, metavar="JSON",
+                        help="the config overrides of the trials to report, when the DB holds several ('{}' = none)")
+    compare = sub.add_parser("compare", help="two or more policies on the same setups and seeds",
+                             formatter_class=HelpFormatter)
     compare.add_argument("--policies", nargs="+", type=policy_arg, required=True, metavar="SPEC")
     compare.add_argument("--setups", nargs="+", type=setup_arg, required=True, metavar="NxD")
     compare.add_argument("--seeds", type=seeds_arg, required=True)
@@ -134,14 +161,16 @@ def _backend(args: argparse.Namespace) -> Backend | None:
 def _sweep(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     if args.preset and (args.policies or args.setups or args.seeds):
         parser.error("argument --preset: not allowed with --policies/--setups/--seeds")
+    overrides = overrides_from(args.subparser, args, OWNED_FIELDS)
     if args.preset:
-        cells = PRESETS[args.preset].cells(args.trials, args.time_limit)
+        cells = [replace(c, config_overrides=overrides) for c in PRESETS[args.preset].cells(args.trials,
+                                                                                           args.time_limit)]
     else:
         missing = [name for name in ("policies", "setups") if not getattr(args, name)]
         if missing or not (args.seeds or args.trials):
             parser.error("argument --preset: give a preset, or --policies, --setups and --seeds (or --trials)")
         seeds = args.seeds or range(args.trials)
-        cells = make_cells(args.policies, args.setups, seeds, args.time_limit or 10_000.0)
+        cells = make_cells(args.policies, args.setups, seeds, args.time_limit or 10_000.0, config_overrides=overrides)
     with Store(args.db) as store:
         counts = run_sweep(cells, store, args.workers, _backend(args), progress=not args.no_progress)
     print(f"{len(cells)} cells: {counts['skipped']} already stored, {counts['ok']} run "
@@ -155,22 +184,24 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "sweep":
             _sweep(parser, args)
         elif args.command == "report":
-            from evaluation.report import write_report
-
-            if not args.db.exists():
-                parser.error(f"argument db: {args.db} does not exist")
-            for path in write_report(args.db, args.out, args.policy):
+            write_report = _needs_matplotlib("report", "evaluation.report").write_report
+            for path in write_report(args.db, args.out, args.policy, args.config):
                 print(path)
         elif args.command == "compare":
-            from evaluation.compare import run_compare
-
+            run_compare = _needs_matplotlib("compare", "evaluation.compare").run_compare
+            overrides = overrides_from(args.subparser, args, OWNED_FIELDS)
             for path in run_compare(args.policies, args.setups, args.seeds, args.out, args.time_limit, args.db,
-                                    args.workers, _backend(args), progress=not args.no_progress):
+                                    args.workers, _backend(args), progress=not args.no_progress,
+                                    config_overrides=overrides):
                 print(path)
         else:
             _export(parser, args)
     except (StoreError, PolicyUnavailable, SweepError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # an output that cannot be written: a read-only folder, a full disk
+        where = f" {error.filename}" if error.filename else ""
+        print(f"error: cannot write{where}: {error.strerror or error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted: every finished trial is stored; rerun the same command to resume", file=sys.stderr)
@@ -178,11 +209,25 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _needs_matplotlib(command: str, module: str) -> ModuleType:
+    """Import a module that draws with matplotlib, or say which extra provides it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as error:
+        if not (error.name or "").startswith("matplotlib"):
+            raise
+        raise RuntimeError(f"{command} draws figures with matplotlib, which is not installed: "
+                           "pip install 'chainenv[eval]'") from None
+
+
 def _export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     from evaluation.export import export_csv, export_parquet
 
     if not (args.csv or args.parquet):
         parser.error("argument --csv/--parquet: give at least one")
+    for option, path in (("--csv", args.csv), ("--parquet", args.parquet)):
+        if path and not path.parent.is_dir():
+            parser.error(f"argument {option}: folder {path.parent} does not exist")
     if not args.db.exists():
         parser.error(f"argument db: {args.db} does not exist")
     for path, export in ((args.csv, export_csv), (args.parquet, export_parquet)):

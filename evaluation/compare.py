@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -19,24 +20,28 @@ from evaluation.figures import save  # noqa: E402
 from evaluation.policies import PolicySpec  # noqa: E402
 from evaluation.setups import Setup  # noqa: E402
 from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
-from evaluation.store import Store  # noqa: E402
+from evaluation.store import Store, config_json  # noqa: E402
 from evaluation.sweep import Backend, Cell, make_cells, run_sweep  # noqa: E402
 from evaluation.trial import code_version  # noqa: E402
+from policies.atomic import write_text_atomic  # noqa: E402
 
 
 def run_compare(policies: list[PolicySpec], setups: list[Setup], seeds: list[int], out: str | Path,
                 time_limit: float, db: str | Path | None = None, workers: int | None = None,
-                backend: Backend | None = None, progress: bool = True) -> list[Path]:
-    """Run every policy on every setup and seed (resuming from `db`), then write compare.md and compare.png/svg."""
+                backend: Backend | None = None, progress: bool = True,
+                config_overrides: dict[str, Any] | None = None) -> list[Path]:
+    """Run every policy on every setup and seed (resuming from `db`), then write compare.md and compare.png/svg.
+
+    `config_overrides` (chainenv config fields) apply to every trial and are part of each stored key."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cells = make_cells(policies, setups, seeds, time_limit)
+    cells = make_cells(policies, setups, seeds, time_limit, config_overrides=config_overrides)
     with Store(db or out / "compare.db") as store:
         run_sweep(cells, store, workers=workers, backend=backend, progress=progress)
         by_key = {row["key"]: row for row in store.trials()}
     table = _summarise(cells, by_key)
-    (out / "compare.md").write_text(_markdown(table, time_limit))
-    return _plot(table, out) + [out / "compare.md"]
+    markdown = write_text_atomic(out / "compare.md", _markdown(table, time_limit, config_overrides or {}))
+    return _plot(table, out) + [markdown]
 
 
 def _summarise(cells: list[Cell], by_key: dict[str, dict]) -> dict[tuple[str, str], dict]:
@@ -62,8 +67,9 @@ def _summarise(cells: list[Cell], by_key: dict[str, dict]) -> dict[tuple[str, st
     return table
 
 
-def _markdown(table: dict[tuple[str, str], dict], time_limit: float) -> str:
+def _markdown(table: dict[tuple[str, str], dict], time_limit: float, config_overrides: dict[str, Any]) -> str:
     lines = [f"# Policy comparison (time limit {time_limit:,.0f} s)", "",
+             f"Config overrides: {config_json(config_overrides)} ({{}} = the model of docs/model.md).", "",
              "Success rate with 95 % Wilson interval; median completion time of the successful trials with 95 % "
              "bootstrap interval (simulated seconds).", "",
              "| setup (N x D) | policy | trials | success | median completion (s) | failed cells |",

@@ -1,6 +1,7 @@
 """Export a results DB to CSV (stdlib) or Parquet (pyarrow): the trials, and the samples beside them.
 
-`PATH` gets the trials; `PATH` with `_samples` before the suffix gets the time series (joined on `key`).
+`PATH` gets the trials; `PATH` with `_samples` before the suffix gets the time series (joined on `key`). The DB is
+opened read-only; each file is written atomically, so a failed export leaves an earlier one as it was.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import csv
 from pathlib import Path
 
 from evaluation.store import Store
+from policies.atomic import atomic_path
 
 
 def samples_path(path: Path) -> Path:
@@ -17,7 +19,7 @@ def samples_path(path: Path) -> Path:
 
 
 def _tables(db: str | Path) -> tuple[list[dict], list[dict]]:
-    with Store(db) as store:
+    with Store(db, read_only=True) as store:
         return store.trials(), store.samples()
 
 
@@ -26,7 +28,7 @@ def export_csv(db: str | Path, path: str | Path) -> list[Path]:
     path = Path(path)
     written = []
     for target, rows in zip((path, samples_path(path)), _tables(db)):
-        with open(target, "w", newline="") as f:
+        with atomic_path(target) as temporary, open(temporary, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["key"])
             writer.writeheader()
             writer.writerows(rows)
@@ -44,6 +46,7 @@ def export_parquet(db: str | Path, path: str | Path) -> list[Path]:
     path = Path(path)
     written = []
     for target, rows in zip((path, samples_path(path)), _tables(db)):
-        pq.write_table(pa.Table.from_pylist(rows), target)
+        with atomic_path(target) as temporary:
+            pq.write_table(pa.Table.from_pylist(rows), temporary)
         written.append(target)
     return written

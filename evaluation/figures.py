@@ -18,6 +18,7 @@ import numpy as np  # noqa: E402
 
 from evaluation.setups import GRID_EXPONENTS, PROBABILITY_GRID, Setup, grid_exponent, prob_label  # noqa: E402
 from evaluation.stats import Group, best_groups  # noqa: E402
+from policies.atomic import atomic_path  # noqa: E402
 
 PE, PC = "P(e→c)", "P(c→e)"
 RANK_OFFSETS = (-0.22, 0.0, 0.22)
@@ -29,7 +30,8 @@ def save(fig: plt.Figure, out: Path, name: str) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{name}.png", out / f"{name}.svg"]
     for path in paths:
-        fig.savefig(path, dpi=150, bbox_inches="tight")
+        with atomic_path(path) as temporary:
+            fig.savefig(temporary, dpi=150, bbox_inches="tight")
     plt.close(fig)
     return paths
 

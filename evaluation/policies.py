@@ -18,6 +18,7 @@ from typing import Any, Callable, Protocol, runtime_checkable
 import numpy as np
 
 from chainenv import Led, make_actions
+from policies.paper_pair import PAPER_PAIR
 
 
 @runtime_checkable
@@ -149,8 +150,8 @@ class RandomPolicy:
         return {agent: actions[i] for i, agent in enumerate(self._agents) if agent in observations}
 
 
-REFERENCE_DEFAULTS = {"p_explore_to_chain": 0.125, "p_chain_to_explore": 2.0**-8}
-"""The paper's best pair for (10, 1.8) and (10, 2.4); it prints 2^-8 as 0.004."""
+REFERENCE_DEFAULTS = dict(zip(("p_explore_to_chain", "p_chain_to_explore"), PAPER_PAIR))
+"""The paper's best pair for (10, 1.8) and (10, 2.4), `policies.PAPER_PAIR` (2^-3, 2^-8; it prints 2^-8 as 0.004)."""
 
 register_policy("reference", _reference, REFERENCE_DEFAULTS)
 register_policy("random", RandomPolicy)

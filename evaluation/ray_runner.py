@@ -25,8 +25,12 @@ class RayBackend:
         self._ray = ray
         self._started = not ray.is_initialized()
         if self._started:
-            ray.init(address=address, num_cpus=workers if address is None else None, include_dashboard=False,
-                     log_to_driver=False)
+            try:
+                ray.init(address=address, num_cpus=workers if address is None else None, include_dashboard=False,
+                         log_to_driver=False)
+            except (ConnectionError, ValueError) as error:  # no cluster at the address, or a malformed one
+                where = "a local Ray" if address is None else f"the Ray cluster at {address!r}"
+                raise SweepError(f"--ray: cannot start or reach {where}: {str(error).splitlines()[0]}") from error
         self.capacity = 2 * max(1, int(ray.cluster_resources().get("CPU", 1)))
         self._task = ray.remote(num_cpus=1, max_retries=TASK_RETRIES)(execute_cell)
 

@@ -5,13 +5,15 @@ from __future__ import annotations
 import json
 from collections import Counter, defaultdict
 from pathlib import Path
+from typing import Any
 
 from evaluation import figures
 from evaluation.paper import fig6_rows, fig7_rows, format_rate, format_seconds, setup_rows
 from evaluation.presets import FIG6_SETUP
 from evaluation.setups import FIG6_SETS, PAPER_SETUPS, prob_label
 from evaluation.stats import PAIR_KEYS, Group, best_groups, group_trials
-from evaluation.store import Store, StoreError
+from evaluation.store import Store, StoreError, config_json
+from policies.atomic import write_text_atomic
 
 Series = dict[tuple[float, float], dict[float, dict[str, list[float]]]]
 
@@ -39,14 +41,22 @@ def fig6_series(store: Store, rows: list[dict]) -> Series:
     return series
 
 
-def write_report(db: str | Path, out: str | Path, policy: str | None = None) -> list[Path]:
-    """Write the figures (PNG + SVG) and summary.md into `out`; returns the files written."""
+def write_report(db: str | Path, out: str | Path, policy: str | None = None,
+                 config: dict[str, Any] | None = None) -> list[Path]:
+    """Write the figures (PNG + SVG) and summary.md into `out`; returns the files written.
+
+    The DB is opened read-only. `policy` picks the trials (default: `pick_policy`); `config` their config overrides,
+    needed only when the policy's trials were run under several ({} = the defaults).
+    """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    with Store(db) as store:
+    with Store(db, read_only=True) as store:
         all_rows = store.trials()
         policy = policy or pick_policy(all_rows)
-        rows = [r for r in all_rows if r["policy"] == policy]
+        names = Counter(r["policy"] for r in all_rows)
+        if policy is not None and policy not in names:
+            stored = ", ".join(f"{name} ({count} trials)" for name, count in names.most_common()) or "none"
+            raise StoreError(f"{db} holds no trials of policy {policy!r}; stored policies: {stored}")
+        rows = _one_config(db, policy, [r for r in all_rows if r["policy"] == policy], config)
         versions = sorted({r["code_version"] for r in rows})
         if len(versions) > 1:
             raise StoreError(f"{db} holds trials of policy {policy!r} from code versions {', '.join(versions)}; "
@@ -54,20 +64,38 @@ def write_report(db: str | Path, out: str | Path, policy: str | None = None) -> 
         series = fig6_series(store, rows)
     groups = group_trials(rows)
     notes = {s.pair: s.note for s in FIG6_SETS}
+    out.mkdir(parents=True, exist_ok=True)
     made = {"Fig. 5 (best pairs)": figures.fig5_best_pairs(groups, out),
             "Success heatmaps": figures.success_heatmaps(groups, out),
             "Fig. 6 (exploration, longest chain)": figures.fig6_exploration(series, out, notes),
             "Fig. 7 (completion time)": figures.fig7_completion(groups, out)}
-    summary = out / "summary.md"
-    summary.write_text(_markdown(db, policy, all_rows, rows, groups, series, made))
+    summary = write_text_atomic(out / "summary.md", _markdown(db, policy, all_rows, rows, groups, series, made))
     return [p for paths in made.values() for p in paths] + [summary]
+
+
+def _one_config(db: str | Path, policy: str | None, rows: list[dict], config: dict[str, Any] | None) -> list[dict]:
+    """The rows of one config: the one stored, or `config`; several stored and none chosen is an error."""
+    stored = Counter(r["config"] for r in rows)
+    listing = "; ".join(f"{text} ({count} trials)" for text, count in stored.most_common())
+    if config is None:
+        if len(stored) > 1:
+            raise StoreError(f"{db} holds trials of policy {policy!r} under several config overrides: {listing}; "
+                             "choose one with --config JSON")
+        return rows
+    chosen = [r for r in rows if r["config"] == config_json(config)]
+    if not chosen:
+        raise StoreError(f"{db} holds no trials of policy {policy!r} with config overrides {config_json(config)}; "
+                         f"stored: {listing or 'none'}")
+    return chosen
 
 
 def _markdown(db: str | Path, policy: str | None, all_rows: list[dict], rows: list[dict], groups: list[Group],
               series: Series, made: dict[str, list[Path]]) -> str:
     failed = sum(r["status"] == "failed" for r in all_rows)
+    configs = sorted({r["config"] for r in rows})
     lines = [f"# Evaluation report: `{Path(db).name}`", "",
-             f"Policy: **{policy or 'none'}**. {len(rows)} of its trials stored ({len(all_rows)} in the DB, "
+             f"Policy: **{policy or 'none'}**, config overrides {', '.join(configs) or '{}'} ({{}} = the model of "
+             f"docs/model.md). {len(rows)} of its trials stored ({len(all_rows)} in the DB, "
              f"{failed} failed cells, left out of every number). Success rates with 95 % Wilson intervals; "
              "completion times over successful trials, in simulated seconds.", "", "## Figures", ""]
     for title, paths in made.items():

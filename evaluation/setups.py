@@ -10,6 +10,8 @@ import math
 import re
 from dataclasses import dataclass
 
+from policies.paper_pair import PAPER_PAIR
+
 NO_PREY_LABEL = "none"
 
 
@@ -70,7 +72,7 @@ FIG6_SETS = (
     ParameterSet(1.0, 2.0**-1, "stand-in: best for (10, 0.6)"),
     ParameterSet(2.0**-1, 2.0**-4, "stand-in: best for (10, 1.2)"),
     ParameterSet(2.0**-2, 2.0**-6, "stand-in: hand-picked"),
-    ParameterSet(2.0**-3, 2.0**-8, "paper: best for (10, 1.8) and (10, 2.4)"),
+    ParameterSet(*PAPER_PAIR, "paper: best for (10, 1.8) and (10, 2.4)"),
     ParameterSet(2.0**-4, 2.0**-9, "stand-in: best for (10, 3.0)"),
     ParameterSet(2.0**-5, 2.0**-10, "stand-in: hand-picked"),
 )

@@ -44,6 +44,11 @@ CREATE TABLE IF NOT EXISTS samples (
 """
 
 
+def config_json(overrides: dict[str, Any]) -> str:
+    """The canonical JSON of a trial's config overrides, as stored in its key ('{}' for the defaults)."""
+    return json.dumps(overrides, sort_keys=True)
+
+
 class StoreError(RuntimeError):
     """The database cannot be used: another schema version, or not a results database."""
 
@@ -92,36 +97,80 @@ class TrialKey:
 
 
 class Store:
-    """A results database file; writes go through `add_result` and `add_failure`, one transaction each."""
+    """A results database file; writes go through `add_result` and `add_failure`, one transaction each.
 
-    def __init__(self, path: str | Path) -> None:
+    Opening checks the file: SQLite's `PRAGMA integrity_check`, this project's tables and columns, and the schema
+    version; a file that fails is refused with a StoreError and left untouched. A missing file is created, unless
+    `read_only` (what reports and exports use: they never write, so they work on a read-only file or folder).
+    """
+
+    def __init__(self, path: str | Path, read_only: bool = False) -> None:
         self.path = Path(path)
+        self.read_only = read_only
+        if self.path.is_dir():
+            raise StoreError(f"{self.path} is not a usable SQLite results database: it is a directory")
+        exists = self.path.exists()
+        if read_only and not exists:
+            raise StoreError(f"{self.path} does not exist")
+        if exists and self.path.stat().st_size == 0:
+            raise StoreError(f"{self.path} is an empty file, not a results database; give a new --db path "
+                             "(a missing file is created)")
         try:
-            self._db = sqlite3.connect(self.path, isolation_level=None)  # autocommit; transactions are explicit
-        except sqlite3.Error as error:  # a directory, a missing parent folder, no permission
-            where = "is a directory" if self.path.is_dir() else f"cannot be opened ({error})"
-            raise StoreError(f"{self.path} is not a usable SQLite results database: it {where}") from error
+            self._db = self._open_read_only() if read_only else sqlite3.connect(self.path, isolation_level=None)
+        except sqlite3.Error as error:  # a missing parent folder, no permission
+            raise StoreError(f"{self.path} is not a usable SQLite results database: it cannot be opened "
+                             f"({error})") from error
         self._db.row_factory = sqlite3.Row
         try:
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.execute("PRAGMA foreign_keys=ON")
-            self._check_or_create()
-        except sqlite3.DatabaseError as error:
+            if exists:
+                self._check()
+            else:
+                self._create()
+            if not read_only:
+                self._db.execute("PRAGMA journal_mode=WAL")
+                self._db.execute("PRAGMA foreign_keys=ON")
+        except (sqlite3.DatabaseError, StoreError) as error:
             self._db.close()
+            if isinstance(error, StoreError):
+                raise
             raise StoreError(f"{self.path} is not a usable SQLite results database: {error}") from error
 
-    def _check_or_create(self) -> None:
-        tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        if tables and "meta" not in tables:
+    def _open_read_only(self) -> sqlite3.Connection:
+        """A connection that cannot write. A WAL database in a folder we cannot write needs SQLite's `immutable`
+        mode, which ignores a write-ahead log: used only when there is none (the last writer closed cleanly)."""
+        uri = f"{self.path.resolve().as_uri()}?mode=ro"
+        db = sqlite3.connect(uri, uri=True, isolation_level=None)
+        try:
+            db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+            return db
+        except sqlite3.OperationalError:
+            db.close()
+            wal = self.path.with_name(self.path.name + "-wal")
+            if wal.exists() and wal.stat().st_size > 0:
+                raise StoreError(f"{self.path} has unmerged writes in {wal.name}, which SQLite can read only where "
+                                 "it may write; copy both files to a writable folder") from None
+            return sqlite3.connect(uri + "&immutable=1", uri=True, isolation_level=None)
+
+    def _check(self) -> None:
+        """Refuse a damaged file, a database of another project, or another schema version of ours."""
+        problems = [r[0] for r in self._db.execute("PRAGMA integrity_check")]
+        if problems != ["ok"]:
+            raise StoreError(f"{self.path} is damaged (SQLite integrity check: {problems[0]}"
+                             f"{f' and {len(problems) - 1} more' if len(problems) > 1 else ''}); restore it from a "
+                             "backup, or rerun into a new --db file")
+        found = _columns(self._db)
+        expected = _expected_columns()
+        if "meta" not in found or any(found.get(t) != cols for t, cols in expected.items() if t != "meta"):
+            tables = ", ".join(sorted(found)) or "none"
             raise StoreError(f"{self.path} is an SQLite database but not an evaluation results database "
-                             f"(tables: {', '.join(sorted(tables))})")
-        if "meta" in tables:
-            row = self._db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone()
-            found = None if row is None else row[0]
-            if found != str(SCHEMA_VERSION):
-                raise StoreError(f"{self.path} has results schema version {found}, this code reads and writes "
-                                 f"version {SCHEMA_VERSION}; use a new --db file or the code that wrote it")
-            return
+                             f"(tables: {tables}; expected {', '.join(sorted(expected))} with this project's columns)")
+        row = self._db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone()
+        version = None if row is None else row[0]
+        if version != str(SCHEMA_VERSION):
+            raise StoreError(f"{self.path} has results schema version {version}, this code reads and writes "
+                             f"version {SCHEMA_VERSION}; use a new --db file or the code that wrote it")
+
+    def _create(self) -> None:
         self._db.executescript(f"BEGIN; {_SCHEMA} INSERT INTO meta VALUES ('schema_version', '{SCHEMA_VERSION}'); "
                                "COMMIT;")
 
@@ -195,6 +244,22 @@ class Store:
         """Sample rows joined with their trial's key, in key and time order."""
         sql = ("SELECT t.key, s.* FROM samples s JOIN trials t ON t.id = s.trial_id ORDER BY t.key, s.time")
         return [dict(r) for r in self._db.execute(sql)]
+
+
+def _columns(db: sqlite3.Connection) -> dict[str, list[str]]:
+    """Table name -> its column names, in order."""
+    tables = [r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")]
+    return {t: [c[0] for c in db.execute("SELECT name FROM pragma_table_info(?)", (t,))] for t in tables}
+
+
+@functools.lru_cache(maxsize=1)
+def _expected_columns() -> dict[str, list[str]]:
+    """The tables and columns of this schema, read from a database made with it in memory."""
+    db = sqlite3.connect(":memory:")
+    db.executescript(_SCHEMA)
+    columns = _columns(db)
+    db.close()
+    return columns
 
 
 class _Commit:

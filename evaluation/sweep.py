@@ -8,7 +8,6 @@ skips what is stored. A trial that raises becomes a failed row and the sweep goe
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import os
 import time
@@ -25,8 +24,9 @@ import chainenv
 
 from evaluation.policies import PolicySpec, PolicyUnavailable, make_policy, resolve_spec
 from evaluation.setups import Setup
-from evaluation.store import Store, TrialKey
-from evaluation.trial import TrialResult, code_version, default_policy_seed, run_trial
+from evaluation.store import Store, TrialKey, config_json
+from evaluation.trial import TrialResult, code_version, run_trial
+from policies.protocol import default_policy_seed
 
 MAX_ATTEMPTS = 2  # a cell whose worker process died is tried this often before it is stored as failed
 
@@ -53,7 +53,7 @@ class Cell:
     def key(self, version: str) -> TrialKey:
         return TrialKey(policy=self.policy.name, params=self.policy.params_json, setup=self.setup, seed=self.seed,
                         policy_seed=self.policy_seed, time_limit=float(self.time_limit),
-                        config=json.dumps(self.config_overrides, sort_keys=True), code_version=version)
+                        config=config_json(self.config_overrides), code_version=version)
 
 
 def make_cells(policies: Iterable[PolicySpec], setups: Iterable[Setup], seeds: Iterable[int], time_limit: float,
@@ -235,7 +235,7 @@ def check_setups(cells: Iterable[Cell]) -> None:
     sweep before it starts instead of filling the database with failed rows."""
     seen = set()
     for cell in cells:
-        marker = (cell.setup, json.dumps(cell.config_overrides, sort_keys=True), cell.time_limit)
+        marker = (cell.setup, config_json(cell.config_overrides), cell.time_limit)
         if marker in seen:
             continue
         seen.add(marker)

@@ -7,15 +7,13 @@ import time
 from dataclasses import dataclass
 from typing import Any, Iterable
 
-import numpy as np
-
 import chainenv
 from evaluation.measures import ExplorationGrid, behaviour_counts, chain_measures
 from evaluation.policies import Policy, PolicySpec, make_policy
 from evaluation.setups import TIME_LIMIT, Setup
+from policies.protocol import default_policy_seed, steps_for
 
 BEHAVIOURS = ("search", "explore", "chain", "finished")
-POLICY_SEED_STREAM = 0x5EED  # separates the policy's seed from the env's, which derive from the same trial seed
 MEASURES_VERSION = 1
 """Bumped whenever a change here or in `measures` changes what a trial records (it is part of every stored key)."""
 
@@ -60,11 +58,6 @@ class TrialResult:
         return None if self.completion_time is None else self.completion_time * self.setup.n_robots
 
 
-def default_policy_seed(seed: int) -> int:
-    """The policy seed a trial uses when none is given: derived from the trial seed, independent of the env's."""
-    return int(np.random.SeedSequence([seed, POLICY_SEED_STREAM]).generate_state(1)[0])
-
-
 def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed: int | None = None,
               time_limit: float | None = None, sample_times: Iterable[float] | None = None,
               config_overrides: dict[str, Any] | None = None) -> TrialResult:
@@ -76,7 +69,7 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
     policy_seed = default_policy_seed(seed) if policy_seed is None else int(policy_seed)
     config = chainenv.make_config(n_robots=setup.n_robots, prey_distance=setup.prey_distance,
                                   **(config_overrides or {}))
-    max_cycles = math.ceil(time_limit / config.control_dt - 1e-9)
+    max_cycles = steps_for(time_limit, config.control_dt)
     env = chainenv.parallel_env(config.replace(max_cycles=max_cycles))
     sample_steps = _sample_steps(sample_times or (), config.control_dt, time_limit)
     if isinstance(policy, PolicySpec):

@@ -1,5 +1,7 @@
 """Policies for chainenv: the paper's reference controller (and, with the `train` extra, learned policies)."""
 
 from policies.controller import Behaviour, ChainController
+from policies.paper_pair import PAPER_PAIR
+from policies.protocol import default_policy_seed
 
-__all__ = ["Behaviour", "ChainController"]
+__all__ = ["PAPER_PAIR", "Behaviour", "ChainController", "default_policy_seed"]

@@ -13,6 +13,7 @@ from enum import IntEnum
 import numpy as np
 
 from chainenv.layout import ACTION_LAYOUT, Led, ObservationLayout, make_actions, next_led
+from policies.paper_pair import PAPER_PAIR
 from policies.perception import RED, Perception
 from policies import controller_kernels, schemas
 
@@ -52,7 +53,7 @@ class ChainController:
     reference below (`transition`, `motion`), which the kernels reproduce (`tests/test_controller_kernels.py`).
     """
 
-    def __init__(self, p_explore_to_chain: float = 0.125, p_chain_to_explore: float = 0.004,
+    def __init__(self, p_explore_to_chain: float = PAPER_PAIR[0], p_chain_to_explore: float = PAPER_PAIR[1],
                  seed: int | None = None, layout: ObservationLayout | None = None, use_kernels: bool = True) -> None:
         for name, p in (("p_explore_to_chain", p_explore_to_chain), ("p_chain_to_explore", p_chain_to_explore)):
             if not isinstance(p, (int, float)) or isinstance(p, bool) or not 0.0 <= p <= 1.0:

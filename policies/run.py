@@ -1,14 +1,17 @@
 """The main job: the reference controller on one setup, with a progress bar over simulated time; prints whether
 and when a path formed and writes a picture of the final state (PNG) and an episode GIF.
 
-    python -m policies.run                       # N = 10, D = 1.8, (0.125, 0.004), seed 0
+    python -m policies.run                       # N = 10, D = 1.8, the paper's pair (2^-3, 2^-8), seed 0
     python -m policies.run --robots 5 --distance 0.6 --seed 3 --time-limit 2000 --png out/final.png
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import json
 import math
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +19,11 @@ from pathlib import Path
 import numpy as np
 
 import chainenv
+from policies.atomic import atomic_path
+from policies.config_options import HelpFormatter, add_set_option, overrides_from
 from policies.controller import Behaviour, ChainController
+from policies.paper_pair import PAPER_PAIR
+from policies.protocol import default_policy_seed, steps_for
 
 
 @dataclass(frozen=True)
@@ -38,21 +45,32 @@ def probability(text: str) -> float:
     return value
 
 
+OWNED_FIELDS = {"n_robots": "--robots", "prey_distance": "--distance", "max_cycles": "--time-limit"}
+"""Config fields this command sets through its own options (refused in --set)."""
+VIDEO_SUFFIXES = (".gif", ".mp4")  # what chainenv.render.write_video writes
+PNG_SUFFIX = ".png"
+GIF_SIZES = (16, 4096)  # smallest and largest GIF frame side in pixels
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m policies.run", description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                                     formatter_class=HelpFormatter)
     parser.add_argument("--robots", "-n", type=int, default=10, help="number of robots N")
     parser.add_argument("--distance", "-d", type=float, default=1.8, help="nest-prey distance D in metres")
-    parser.add_argument("--p-explore-to-chain", type=probability, default=0.125, help="P(e->c) per control step")
-    parser.add_argument("--p-chain-to-explore", type=probability, default=0.004, help="P(c->e) per control step")
+    parser.add_argument("--p-explore-to-chain", type=probability, default=PAPER_PAIR[0],
+                        help="P(e->c) per control step (the paper's 2^-3)")
+    parser.add_argument("--p-chain-to-explore", type=probability, default=PAPER_PAIR[1],
+                        help="P(c->e) per control step (the paper's 2^-8, printed there as 0.004)")
     parser.add_argument("--seed", type=int, default=0, help="env seed (world layout, ranges, noise)")
-    parser.add_argument("--policy-seed", type=int, default=None, help="controller seed (default: the env seed)")
+    parser.add_argument("--policy-seed", type=int, default=None,
+                        help="controller seed (None: derived from the env seed, as every evaluation trial does)")
     parser.add_argument("--time-limit", type=float, default=10_000.0, help="simulated seconds before giving up")
-    parser.add_argument("--png", type=Path, default=Path("out/final.png"), help="picture of the final state")
+    parser.add_argument("--png", default="out/final.png", help="picture of the final state, .png ('' to skip)")
     parser.add_argument("--gif", default="out/episode.gif", help="episode GIF or MP4 ('' to skip)")
     parser.add_argument("--gif-every", type=float, default=4.0, help="simulated seconds between GIF frames")
     parser.add_argument("--gif-size", type=int, default=360, help="GIF frame side in pixels")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_set_option(parser, OWNED_FIELDS)
     args = parser.parse_args(argv)
     if not 0 < args.time_limit < math.inf:
         parser.error(f"argument --time-limit: {args.time_limit} must be a positive finite number of seconds")
@@ -62,7 +80,41 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             parser.error(f"argument --{name.replace('_', '-')}: {value} must be >= 0")
     if args.gif_every <= 0:
         parser.error(f"argument --gif-every: {args.gif_every} must be > 0")
+    args.overrides = overrides_from(parser, args, OWNED_FIELDS)
+    _check_outputs(parser, args)
     return args
+
+
+def _check_outputs(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse, before the episode, every output the end of the run could not write."""
+    if args.gif and not GIF_SIZES[0] <= args.gif_size <= GIF_SIZES[1]:
+        parser.error(f"argument --gif-size: {args.gif_size} must lie in {GIF_SIZES[0]}..{GIF_SIZES[1]} pixels")
+    if args.png and Path(args.png).suffix.lower() != PNG_SUFFIX:
+        parser.error(f"argument --png: {args.png!r} must end in {PNG_SUFFIX} (the picture is written as PNG)")
+    if args.gif and Path(args.gif).suffix.lower() not in VIDEO_SUFFIXES:
+        parser.error(f"argument --gif: {args.gif!r} must end in {' or '.join(VIDEO_SUFFIXES)}")
+    for option, path in (("--png", args.png), ("--gif", args.gif)):
+        if not path:
+            continue
+        suffix = Path(path).suffix.lower()
+        what, modules = (("imageio and imageio-ffmpeg", ("imageio.v2", "imageio_ffmpeg")) if suffix == ".mp4"
+                         else ("Pillow", ("PIL.Image",)))
+        try:
+            for module in modules:
+                importlib.import_module(module)
+        except ImportError:
+            parser.error(f"argument {option}: writing {path!r} needs {what}, which is not installed: "
+                         "pip install 'chainenv[render]' (or pass '' to skip that output)")
+    for option, path in (("--png", args.png), ("--gif", args.gif)):
+        if path and (Path(path).is_dir() or not _writable_folder(Path(path).parent)):
+            parser.error(f"argument {option}: cannot write {path!r} (a folder, or its folder is not writable)")
+
+
+def _writable_folder(folder: Path) -> bool:
+    """Whether files can be made in `folder`, or in the nearest existing folder above it (where it would be made)."""
+    while not folder.exists():
+        folder = folder.parent
+    return folder.is_dir() and os.access(folder, os.W_OK | os.X_OK)
 
 
 def run_episode(env: chainenv.ChainEnv, controller: ChainController, seed: int, policy_seed: int,
@@ -97,20 +149,32 @@ def run_episode(env: chainenv.ChainEnv, controller: ChainController, seed: int, 
                           behaviour_counts={b.name.lower(): int(counts[b]) for b in Behaviour})
 
 
+def trial_description(args: argparse.Namespace, policy_seed: int) -> str:
+    """The stored trial this run reproduces, and the sweep that stores it."""
+    setup = f"{args.robots}x{args.distance:g}"
+    pair = f"p_explore_to_chain={args.p_explore_to_chain!r},p_chain_to_explore={args.p_chain_to_explore!r}"
+    sets = "".join(f" --set {k}={v}" for k, v in sorted(args.overrides.items()))
+    derived = default_policy_seed(args.seed)
+    seed_note = "" if policy_seed == derived else f" (given; a stored trial of seed {args.seed} uses {derived})"
+    return (f"trial: reference({pair}) on {setup}, seed {args.seed}, policy seed {policy_seed}{seed_note}, "
+            f"time limit {args.time_limit:g} s, config overrides {json.dumps(args.overrides, sort_keys=True)}\n"
+            f"the same trial in a results DB: python -m evaluation sweep --policies reference:{pair} --setups {setup} "
+            f"--seeds {args.seed} --time-limit {args.time_limit:g}{sets} --workers 1 --db results.db")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        env = chainenv.parallel_env(n_robots=args.robots, prey_distance=args.distance,
-                                    max_cycles=math.ceil(args.time_limit / 0.12))
+        config = chainenv.make_config(n_robots=args.robots, prey_distance=args.distance, **args.overrides)
+        env = chainenv.parallel_env(config.replace(max_cycles=steps_for(args.time_limit, config.control_dt)))
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     controller = ChainController(args.p_explore_to_chain, args.p_chain_to_explore, layout=env.layout)
-    policy_seed = args.seed if args.policy_seed is None else args.policy_seed
+    policy_seed = default_policy_seed(args.seed) if args.policy_seed is None else args.policy_seed
     frames: list[np.ndarray] = []
     frame_every = max(1, round(args.gif_every / env.config.control_dt)) if args.gif else 0
-    print(f"N = {args.robots}, D = {args.distance} m, P(e->c) = {args.p_explore_to_chain}, "
-          f"P(c->e) = {args.p_chain_to_explore}, seed = {args.seed}, policy seed = {policy_seed}")
+    print(trial_description(args, policy_seed))
     outcome = run_episode(env, controller, args.seed, policy_seed, frame_every, args.gif_size,
                           progress=not args.quiet, frames=frames)
     if outcome.success:
@@ -122,12 +186,18 @@ def main(argv: list[str] | None = None) -> int:
     print("behaviours at the end: " + ", ".join(f"{k} {v}" for k, v in outcome.behaviour_counts.items()))
     from chainenv.render import render_frame, write_png, write_video
 
-    final = render_frame(env.world_state, env.chain_analysis, behaviours=controller.behaviours)
-    print(f"picture of the final state: {write_png(final, args.png)}")
+    if args.png:
+        final = render_frame(env.world_state, env.chain_analysis, behaviours=controller.behaviours)
+        with atomic_path(args.png) as temporary:
+            write_png(final, temporary)
+        print(f"picture of the final state: {args.png}")
     if frames:
         frames.append(render_frame(env.world_state, env.chain_analysis, size=args.gif_size,
                                    behaviours=controller.behaviours))
-        print(f"episode GIF ({len(frames)} frames, one per {args.gif_every:g} s): {write_video(frames, args.gif)}")
+        with atomic_path(args.gif) as temporary:
+            write_video(frames, temporary)
+        print(f"episode {Path(args.gif).suffix[1:].upper()} ({len(frames)} frames, one per {args.gif_every:g} s): "
+              f"{args.gif}")
     return 0
 
 

@@ -1,8 +1,10 @@
-"""Shared helpers for hand-placed scenes."""
+"""Shared helpers: hand-placed scenes, reading a results DB that a running sweep writes."""
 
 from __future__ import annotations
 
 import os
+import sqlite3
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,3 +32,18 @@ def placed_state(positions, leds=None, headings=None, prey=None, ranges=FIXED_RA
 @pytest.fixture
 def rng():
     return np.random.default_rng(0)
+
+
+def count_ok(db: Path) -> int:
+    """Trials stored as 'ok' in a DB another process may be writing; 0 while it does not exist yet. Opened
+    read-only, so that polling never creates the file (an empty file is not a results DB)."""
+    if not Path(db).exists():
+        return 0
+    try:
+        con = sqlite3.connect(f"{Path(db).resolve().as_uri()}?mode=ro", uri=True)
+        try:
+            return con.execute("SELECT count(*) FROM trials WHERE status='ok'").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0

@@ -14,6 +14,7 @@ from chainenv import Led, make_action
 from evaluation import PolicySpec, Setup
 from evaluation.cli import main
 from evaluation.store import WALL_CLOCK_COLUMNS, Store
+from conftest import count_ok
 from evaluation.sweep import PoolBackend, make_cells, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,14 +80,6 @@ def test_a_failing_cell_becomes_a_failed_row_and_the_sweep_goes_on(tmp_path):
 def sweep_command(db):
     return [sys.executable, "-m", "evaluation", "sweep", "--policies", "random", "--setups", "3x0.6", "3xnone",
             "--seeds", "0-11", "--time-limit", str(TIME_LIMIT), "--db", str(db), "--workers", "2", "--no-progress"]
-
-
-def count_ok(db):
-    try:
-        with sqlite3.connect(db) as con:
-            return con.execute("SELECT count(*) FROM trials WHERE status='ok'").fetchone()[0]
-    except sqlite3.Error:
-        return 0
 
 
 def test_resume_after_kill_9_gives_the_rows_of_an_uninterrupted_run(tmp_path):

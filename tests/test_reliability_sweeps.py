@@ -18,6 +18,7 @@ import pytest
 from evaluation import PolicySpec, Setup
 from evaluation.report import write_report
 from evaluation.store import WALL_CLOCK_COLUMNS, Store, StoreError
+from conftest import count_ok
 from evaluation.sweep import PoolBackend, make_cells, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,14 +34,6 @@ def rows(db: Path) -> tuple[list[dict], list[dict]]:
         trials = [{k: v for k, v in r.items() if k not in WALL_CLOCK_COLUMNS} for r in store.trials()]
         samples = [{k: v for k, v in s.items() if k != "trial_id"} for s in store.samples()]
     return trials, samples
-
-
-def count_ok(db: Path) -> int:
-    try:
-        with sqlite3.connect(db) as con:
-            return con.execute("SELECT count(*) FROM trials WHERE status='ok'").fetchone()[0]
-    except sqlite3.Error:
-        return 0
 
 
 def descendants(pid: int) -> list[int]:
@@ -215,7 +208,9 @@ def _result(store: Store):
 DAMAGE_TRIES = 60
 
 
-def test_damaged_database_pages_give_a_store_error_or_nothing_never_a_raw_sqlite_error(tmp_path):
+def test_damaged_database_pages_give_a_store_error_or_read_exactly_as_before(tmp_path):
+    """A damaged file is refused on open or later, naming it; one that is not refused holds exactly the original
+    rows (the damage hit unused space: SQLite has no checksums, so there is nothing else to see)."""
     source = tmp_path / "good.db"
     with Store(source) as store:
         run_sweep(make_cells([PolicySpec("random")], [Setup(3, None)], range(30), 3.0,
@@ -223,8 +218,9 @@ def test_damaged_database_pages_give_a_store_error_or_nothing_never_a_raw_sqlite
     with sqlite3.connect(source) as con:
         con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
     good = source.read_bytes()
+    good_rows = _dump(source)
     rng = random.Random(6)
-    outcomes = {"StoreError": 0, "undetected": 0}
+    outcomes = {"StoreError": 0, "unused space": 0}
     for attempt in range(DAMAGE_TRIES):
         data = bytearray(good)
         if attempt % 3 == 0:  # truncation at a random point past the header page
@@ -235,22 +231,50 @@ def test_damaged_database_pages_give_a_store_error_or_nothing_never_a_raw_sqlite
         damaged = tmp_path / f"damaged{attempt}.db"
         damaged.write_bytes(bytes(data))
         try:
-            with Store(damaged) as store:
+            with Store(damaged, read_only=True) as store:
                 store.done_keys(), store.trials(), store.samples()
-                store.add_failure(CELLS[0].key("v"), "probe")
-            outcomes["undetected"] += 1
+            assert _dump(damaged) == good_rows, f"attempt {attempt}: damaged rows were read without an error"
+            outcomes["unused space"] += 1
         except StoreError as error:
             assert str(damaged) in str(error)
+            assert damaged.read_bytes() == bytes(data), "a refused file must be left as it was"
             outcomes["StoreError"] += 1
     print(f"\ndamaged databases: {outcomes}")
-    # SQLite has no checksums: bytes changed inside a row's value go unnoticed (docs/reliability.md)
     assert outcomes["StoreError"] >= DAMAGE_TRIES // 2, outcomes
 
 
-def test_an_empty_file_becomes_a_new_database_and_a_directory_is_refused(tmp_path):
+def _dump(db) -> list[str]:
+    con = sqlite3.connect(db)
+    try:
+        return list(con.iterdump())
+    finally:
+        con.close()
+
+
+def test_a_row_changed_behind_its_index_is_found_on_open_and_the_file_kept(tmp_path):
+    """One byte of a stored key changed in place: reading the table alone would not notice (the row is well formed),
+    SQLite's integrity check does (the key no longer matches its UNIQUE index)."""
+    db = tmp_path / "r.db"
+    with Store(db) as store:
+        run_sweep(CELLS, store, workers=1, progress=False)
+        key = store.trials()[0]["key"].encode()
+    with sqlite3.connect(db) as con:
+        con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    data = bytearray(db.read_bytes())
+    at = data.index(key) + key.index(b"random")
+    data[at] = ord("R")  # 'random' -> 'Random' in the first stored copy of the key
+    db.write_bytes(bytes(data))
+    for read_only in (False, True):
+        with pytest.raises(StoreError, match="integrity check"):
+            Store(db, read_only=read_only)
+    assert db.read_bytes() == bytes(data)
+
+
+def test_an_empty_file_is_refused_and_kept_and_a_directory_is_refused(tmp_path):
     (tmp_path / "empty.db").write_bytes(b"")
-    with Store(tmp_path / "empty.db") as store:
-        assert store.trials() == []
+    with pytest.raises(StoreError, match="empty file"):
+        Store(tmp_path / "empty.db")
+    assert (tmp_path / "empty.db").read_bytes() == b""
     with pytest.raises(StoreError, match="is a directory"):
         Store(tmp_path)
     with pytest.raises(StoreError, match="cannot be opened"):
