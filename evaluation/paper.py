@@ -12,12 +12,13 @@ import numpy as np
 
 from evaluation.setups import FIG6_SETS, PAPER_SETUPS, PARAMETER_GRID, TRIALS, Setup, prob_label
 from evaluation.stats import Group, best_groups
+from policies.paper_pair import PAPER_PAIR
 
 PAPER_MAX_SUCCESS = {Setup(10, 3.0): 0.77, Setup(15, 3.0): 0.91, Setup(20, 3.0): 0.94}
 """Best success rates the text gives; every other setup reaches at least 97 %."""
 OTHERS_MIN_SUCCESS = 0.97
-PAPER_BEST_PAIR = {Setup(10, 1.8): (2.0**-3, 2.0**-8), Setup(10, 2.4): (2.0**-3, 2.0**-8)}
-LOW_DISAGGREGATION = 2.0**-8
+PAPER_BEST_PAIR = {Setup(10, 1.8): PAPER_PAIR, Setup(10, 2.4): PAPER_PAIR}
+LOW_DISAGGREGATION = PAPER_PAIR[1]  # "best pairs have P(c->e) <= 2^-8": the named pair's P(c->e)
 FULL_GRID_SHARE = 0.9  # share of the 121 pairs a setup needs before a claim about its best pair is settled
 
 
@@ -32,7 +33,7 @@ def paper_statement(setup: Setup) -> str:
     else:
         parts.append("best pairs have P(c→e) <= 2^-8 and P(e→c) > P(c→e)")
     if setup in PAPER_BEST_PAIR:
-        parts.append("best pair (0.125, 0.004)")
+        parts.append("best pair (0.125, 0.004)")  # the paper's words: it prints 2^-8 rounded
     return "; ".join(parts)
 
 

@@ -5,15 +5,17 @@
 
 Writes OUT/model.zip (loadable with `policies.learned.LearnedPolicy.load`), OUT/train_config.json,
 OUT/checkpoints/, TensorBoard logs in OUT/tb/ (`charts/success_rate`, `charts/completion_time`,
-`charts/episodic_return`, SB3's `rollout/` and `train/`) and, with --eval-trials, OUT/eval.json.
+`charts/episodic_return`, SB3's `rollout/` and `train/`) and, with --eval-trials, OUT/eval.json. An OUT that holds a
+run is refused unless --resume (continue a model) or --overwrite (replace that run); Ctrl-C saves OUT/model.zip.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
+import shutil
 import sys
+import zipfile
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable
@@ -25,9 +27,12 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor
 
 import chainenv
+from policies.atomic import atomic_path, write_text_atomic
 from policies.behaviour_wrapper import BehaviourActions
+from policies.config_options import HelpFormatter, add_set_option, overrides_from
 from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card, read_card
 from training.callbacks import ChartsCallback, TqdmCallback
+from policies.protocol import steps_for
 from training.vec_env import ParallelVecEnv
 
 EVAL_SEED_BASE = 1_000_000  # held-out evaluation seeds start here; training copies use seed .. seed + copies - 1
@@ -68,16 +73,32 @@ class TrainConfig:
     torch_threads: int = _arg("torch CPU threads; 1 leaves the other cores to other runs (torch's default, one "
                               "per core in every process, oversubscribes them)", 1)
     out: Path = _arg("output folder", Path("runs/ppo"))
-    resume: Path | None = _arg("checkpoint zip to continue from (its step count counts towards total-steps)",
-                               None)
+    resume: Path | None = _arg("checkpoint zip to continue from (its step count counts towards total-steps); "
+                               "OUT may then hold a run already", None)
+    overwrite: bool = _arg("replace the run OUT holds (its model, checkpoints, logs); without it, or --resume, an "
+                           "OUT that holds a run is refused", False)
     progress: bool = _arg("show a progress bar", True)
+    env_overrides: dict[str, Any] = field(default_factory=dict, metadata={
+        "help": "chainenv config fields set with --set FIELD=VALUE (training and evaluation envs)", "cli": "set"})
 
     def env_fields(self, distance: float) -> dict[str, Any]:
-        """The chainenv config fields of a training env at nest-prey distance `distance`."""
-        max_cycles = math.ceil(self.episode_time / chainenv.ChainEnvConfig().control_dt - 1e-9)
+        """The chainenv config fields of a training env at nest-prey distance `distance` (--set ones included)."""
+        control_dt = self.env_overrides.get("control_dt", chainenv.ChainEnvConfig().control_dt)
         # the env shapes per control step; gamma is per decision, so the shaping discount is its k-th root
-        return dict(n_robots=self.robots, prey_distance=distance, reward=self.reward,
-                    shaping_gamma=self.gamma ** (1.0 / self.decision_steps), max_cycles=max_cycles)
+        return dict(self.env_overrides, n_robots=self.robots, prey_distance=distance, reward=self.reward,
+                    shaping_gamma=self.gamma ** (1.0 / self.decision_steps),
+                    max_cycles=steps_for(self.episode_time, control_dt))
+
+
+OWNED_FIELDS = {"n_robots": "--robots", "prey_distance": "--distance", "reward": "--reward",
+                "shaping_gamma": "--gamma", "max_cycles": "--episode-time"}
+"""Config fields training sets through its own options (refused in --set)."""
+RUN_OUTPUTS = ("model.zip", "train_config.json", "eval.json", "checkpoints", "tb")
+"""What a run writes into OUT; --overwrite removes these (and nothing else)."""
+
+
+class TrainError(RuntimeError):
+    """The run cannot start: a --resume model that does not fit it."""
 
 
 def env_factory(cfg: TrainConfig, distance: float) -> Callable[[], ParallelEnv]:
@@ -97,45 +118,74 @@ def make_vec_env(cfg: TrainConfig, distance: float) -> VecEnv:
 
 
 def train(cfg: TrainConfig) -> Path:
-    """Run the whole training (every curriculum stage), save OUT/model.zip and return its path."""
+    """Run the whole training (every curriculum stage), save OUT/model.zip and return its path.
+
+    A --resume model is checked before OUT is touched. Ctrl-C saves the model reached so far to OUT/model.zip and
+    raises `KeyboardInterrupt` again."""
     torch.set_num_threads(cfg.torch_threads)
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    (cfg.out / "train_config.json").write_text(json.dumps(_jsonable(cfg), indent=2) + "\n")
     venv = make_vec_env(cfg, cfg.distance[0])
     model = make_model(cfg, venv)
-    shares = [cfg.total_steps * (i + 1) // len(cfg.distance) for i in range(len(cfg.distance))]
-    for stage, (distance, stage_end) in enumerate(zip(cfg.distance, shares)):
-        if stage > 0:
-            venv.close()
-            venv = make_vec_env(cfg, distance)
-            model.set_env(venv)
-        remaining = stage_end - model.num_timesteps
-        if remaining <= 0:
-            continue
-        callbacks = [ChartsCallback(cfg.robots),
-                     CheckpointCallback(max(cfg.checkpoint_every // venv.num_envs, 1), str(cfg.out / "checkpoints"),
-                                        name_prefix="ppo")]
-        if cfg.progress:
-            callbacks.append(TqdmCallback(remaining))
-        model.learn(remaining, callback=callbacks, tb_log_name="ppo", reset_num_timesteps=False)
-    venv.close()
+    if cfg.overwrite:
+        _remove_run(cfg.out)
+    write_text_atomic(cfg.out / "train_config.json", json.dumps(_jsonable(cfg), indent=2) + "\n")
     path = cfg.out / "model.zip"
-    model.save(path)
+    shares = [cfg.total_steps * (i + 1) // len(cfg.distance) for i in range(len(cfg.distance))]
+    try:
+        for stage, (distance, stage_end) in enumerate(zip(cfg.distance, shares)):
+            if stage > 0:
+                venv.close()
+                venv = make_vec_env(cfg, distance)
+                model.set_env(venv)
+            remaining = stage_end - model.num_timesteps
+            if remaining <= 0:
+                continue
+            callbacks = [ChartsCallback(cfg.robots),
+                         CheckpointCallback(max(cfg.checkpoint_every // venv.num_envs, 1),
+                                            str(cfg.out / "checkpoints"), name_prefix="ppo")]
+            if cfg.progress:
+                callbacks.append(TqdmCallback(remaining))
+            model.learn(remaining, callback=callbacks, tb_log_name="ppo", reset_num_timesteps=False)
+    except KeyboardInterrupt:
+        save_model(model, path)
+        print(f"interrupted at {model.num_timesteps} steps: model saved to {path}; continue with --resume {path} "
+              f"--out {cfg.out}", file=sys.stderr)
+        raise
+    finally:
+        venv.close()
+    save_model(model, path)
     if cfg.eval_trials:
         evaluate(cfg, path)
     return path
 
 
+def save_model(model: PPO, path: Path) -> None:
+    """Save atomically: an interrupted save leaves the earlier model.zip whole."""
+    with atomic_path(path) as temporary:
+        model.save(temporary)
+
+
+def _remove_run(out: Path) -> None:
+    """--overwrite: remove what an earlier run wrote into `out` (RUN_OUTPUTS), nothing else."""
+    for name in RUN_OUTPUTS:
+        target = out / name
+        if target.is_dir():
+            shutil.rmtree(target)
+        elif target.exists():
+            target.unlink()
+
+
 def make_model(cfg: TrainConfig, venv: VecEnv) -> PPO:
-    """A new PPO model carrying its card, or the --resume checkpoint after checking its card against this run."""
+    """A new PPO model carrying its card, or the --resume model after checking it fits this run (TrainError)."""
     card = ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], cfg.action_level, cfg.decision_steps,
                                 cfg.frame_stack)
     if cfg.resume is not None:
-        model = PPO.load(cfg.resume, env=venv, device="cpu", tensorboard_log=str(cfg.out / "tb"))
-        if read_card(model, cfg.resume) != card:
-            raise ValueError(f"checkpoint {cfg.resume} was made for {read_card(model, cfg.resume)}, "
-                             f"this run is {card}")
-        return model
+        try:
+            found = LearnedPolicy.load(cfg.resume).card  # readable, and carries a card that fits its spaces
+        except ValueError as error:
+            raise TrainError(f"--resume: {error}") from error
+        if found != card:
+            raise TrainError(f"--resume {cfg.resume}: made for {found}, this run is {card}")
+        return PPO.load(cfg.resume, env=venv, device="cpu", tensorboard_log=str(cfg.out / "tb"))
     model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
                 learning_rate=cfg.learning_rate, gamma=cfg.gamma, ent_coef=cfg.ent_coef, seed=cfg.seed,
                 tensorboard_log=str(cfg.out / "tb"), device="cpu")
@@ -149,12 +199,13 @@ def evaluate(cfg: TrainConfig, path: Path) -> dict[str, Any]:
 
     setup = Setup(cfg.robots, cfg.distance[-1])
     policy = LearnedPolicy.load(path)
-    trials = [run_trial(policy, setup, seed=EVAL_SEED_BASE + i, time_limit=cfg.eval_time)
-              for i in range(cfg.eval_trials)]
-    summary = {"setup": setup.label, "time_limit": cfg.eval_time, "seeds": [t.seed for t in trials],
+    trials = [run_trial(policy, setup, seed=EVAL_SEED_BASE + i, time_limit=cfg.eval_time,
+                        config_overrides=cfg.env_overrides) for i in range(cfg.eval_trials)]
+    summary = {"setup": setup.label, "time_limit": cfg.eval_time, "config_overrides": cfg.env_overrides,
+               "seeds": [t.seed for t in trials],
                "success": [t.success for t in trials], "completion_time": [t.completion_time for t in trials],
                "success_rate": sum(t.success for t in trials) / len(trials)}
-    (cfg.out / "eval.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(cfg.out / "eval.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -165,18 +216,22 @@ def _jsonable(cfg: TrainConfig) -> dict[str, Any]:
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
     """The command line -> a TrainConfig; options and help come from the dataclass fields."""
     parser = argparse.ArgumentParser(prog="python -m training.train_ppo", description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                                     formatter_class=HelpFormatter)
     for f in fields(TrainConfig):
         option = "--" + f.name.replace("_", "-")
-        extra = {k: v for k, v in f.metadata.items() if k != "help"}
-        if f.type == "bool":
+        extra = {k: v for k, v in f.metadata.items() if k not in ("help", "cli")}
+        if f.metadata.get("cli") == "set":
+            add_set_option(parser, OWNED_FIELDS)
+        elif f.type == "bool":
             parser.add_argument(option, action=argparse.BooleanOptionalAction, default=f.default,
                                 help=f.metadata["help"])
-            continue
-        kind = {"int": int, "float": float, "tuple[float, ...]": float, "Path": Path, "Path | None": Path}.get(
-            f.type, str)
-        parser.add_argument(option, type=kind, default=f.default, help=f.metadata["help"], **extra)
-    values = vars(parser.parse_args(argv))
+        else:
+            kind = {"int": int, "float": float, "tuple[float, ...]": float, "Path": Path, "Path | None": Path}.get(
+                f.type, str)
+            parser.add_argument(option, type=kind, default=f.default, help=f.metadata["help"], **extra)
+    args = parser.parse_args(argv)
+    values = {k: v for k, v in vars(args).items() if k != "config_set"}
+    values["env_overrides"] = overrides_from(parser, args, OWNED_FIELDS)
     values["distance"] = tuple(values["distance"])
     for name in ("robots", "total_steps", "copies", "n_steps", "batch_size", "n_epochs", "checkpoint_every",
                  "decision_steps", "frame_stack", "torch_threads"):
@@ -186,15 +241,41 @@ def parse_args(argv: list[str] | None = None) -> TrainConfig:
         parser.error(f"argument --decision-steps: {values['decision_steps']} needs --action-level behaviours")
     try:
         for distance in values["distance"]:
-            chainenv.make_config(n_robots=values["robots"], prey_distance=distance)
+            chainenv.make_config(**{**values["env_overrides"], "n_robots": values["robots"],
+                                    "prey_distance": distance})
     except ValueError as error:
         parser.error(str(error))
+    _check_run_folder(parser, values["out"], values["resume"], values["overwrite"])
     return TrainConfig(**values)
+
+
+def _check_run_folder(parser: argparse.ArgumentParser, out: Path, resume: Path | None, overwrite: bool) -> None:
+    """Refuse, before any work, an OUT that holds a run (unless --resume or --overwrite) and a --resume that is
+    not a model file."""
+    if out.exists() and not out.is_dir():
+        parser.error(f"argument --out: {out} is a file, not a folder")
+    if resume is not None and overwrite:
+        parser.error("argument --overwrite: not allowed with --resume (one continues a run, the other replaces it)")
+    held = sorted(name for name in RUN_OUTPUTS if (out / name).exists())
+    if held and resume is None and not overwrite:
+        parser.error(f"argument --out: {out} already holds a run ({', '.join(held)}); pass --resume MODEL to "
+                     "continue it, --overwrite to replace it, or another --out")
+    if resume is not None:
+        if not resume.is_file():
+            parser.error(f"argument --resume: no model file {resume}")
+        if not zipfile.is_zipfile(resume):
+            parser.error(f"argument --resume: {resume} is not a zip file (SB3 saves models as .zip)")
 
 
 def main(argv: list[str] | None = None) -> int:
     cfg = parse_args(argv)
-    path = train(cfg)
+    try:
+        path = train(cfg)
+    except TrainError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
     print(f"model: {path}")
     if cfg.eval_trials:
         print(json.loads((cfg.out / "eval.json").read_text()))

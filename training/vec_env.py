@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from pettingzoo import ParallelEnv
 from stable_baselines3.common.vec_env import VecEnv
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn, tile_images
 
 
 class ParallelVecEnv(VecEnv):
@@ -36,6 +36,7 @@ class ParallelVecEnv(VecEnv):
                 raise ValueError("every copy must have the same agents, all with one observation and action space")
         super().__init__(n_copies * self.n_agents, first.observation_space(self.agents[0]),
                          first.action_space(self.agents[0]))
+        self.metadata = {**self.metadata, "render_fps": first.metadata.get("render_fps", 30)}  # VecVideoRecorder's
         self._obs = np.zeros((self.num_envs, *self.observation_space.shape), dtype=self.observation_space.dtype)
         self._actions: np.ndarray | None = None
 
@@ -65,7 +66,12 @@ class ParallelVecEnv(VecEnv):
         self.reset_infos[self._slots(copy)] = [dict(infos.get(a, {})) for a in self.agents]
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
+        actions = np.asarray(actions)
+        expected = (self.num_envs, *self.action_space.shape)
+        if actions.shape != expected:
+            raise ValueError(f"actions of shape {actions.shape}: expected {expected} (one action per slot: "
+                             f"{len(self.copies)} copies x {self.n_agents} robots)")
+        self._actions = actions
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
@@ -101,6 +107,19 @@ class ParallelVecEnv(VecEnv):
     def close(self) -> None:
         for env in self.copies:
             env.close()
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        """Each slot's picture: its copy's `render()` (copies made with render_mode='rgb_array'), shared by the
+        slots of one copy."""
+        frames = [env.render() for env in self.copies]
+        return [frames[i // self.n_agents] for i in range(self.num_envs)]
+
+    def render(self, mode: str | None = None) -> np.ndarray | None:
+        """SB3's render, tiling one picture per copy rather than one per slot (a copy's robots share a picture);
+        what `VecVideoRecorder` records."""
+        if self.render_mode != "rgb_array" or mode not in (None, "rgb_array"):
+            return super().render(mode)
+        return tile_images([env.render() for env in self.copies])
 
     def _copy_indices(self, indices: VecEnvIndices) -> list[int]:
         """The copies behind some slots, each once, in order."""
