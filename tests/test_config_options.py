@@ -95,7 +95,8 @@ def test_compare_runs_and_labels_its_trials_with_the_overrides(tmp_path):
 
 
 def test_training_takes_the_overrides_into_its_envs_and_its_record():
-    train_ppo = pytest.importorskip("training.train_ppo", reason="training needs the train extra")
+    pytest.importorskip("stable_baselines3", reason="training needs the train extra")
+    from training import train_ppo
     cfg = train_ppo.parse_args(["--set", "ir_count=8", "--robots", "3", "--out", "runs/never_written"])
     assert cfg.env_overrides == {"ir_count": 8}
     env = train_ppo.env_factory(cfg, 0.6)()

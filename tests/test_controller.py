@@ -11,6 +11,7 @@ from chainenv.sensors import observe
 from conftest import placed_state
 from policies import Behaviour, ChainController
 
+POLICIES = Path(__file__).resolve().parents[1] / "policies"  # the sources, wherever pytest runs from
 NO_NOISE = dict(ir_noise=0.0, camera_bearing_noise=0.0, camera_distance_noise=0.0)
 
 
@@ -175,7 +176,9 @@ def test_a_finished_chain_does_not_decompose():
 
 
 def test_controller_reads_only_observations():
-    source = "\n".join(p.read_text() for p in Path("policies").glob("*.py") if p.name != "run.py")
+    files = [p for p in POLICIES.glob("*.py") if p.name != "run.py"]
+    assert {"controller.py", "controller_kernels.py", "perception.py", "schemas.py"} <= {p.name for p in files}
+    source = "\n".join(p.read_text() for p in files)
     for forbidden in ("world_state", "unwrapped", "chain_analysis", "chainenv.world", "chainenv.path"):
         assert forbidden not in source, forbidden
     # it acts on a plain dict of arrays, with no env anywhere

@@ -1,17 +1,20 @@
 """Reports and comparisons write their files: figures (PNG + SVG) and Markdown, from whatever a DB holds."""
 
 import numpy as np
+import pytest
 
-from evaluation import PolicySpec, Setup
-from evaluation.cli import main
-from evaluation.compare import run_compare
-from evaluation.presets import reference
-from evaluation.report import write_report
-from evaluation.setups import FIG6_SETS, fig6_instants
-from evaluation.stats import bootstrap_median_interval, wilson_interval
-from evaluation.store import Store
-from evaluation.sweep import make_cells
-from evaluation.trial import Sample, TrialResult
+pytest.importorskip("matplotlib", reason="reports draw with matplotlib (the eval extra)")
+
+from evaluation import PolicySpec, Setup  # noqa: E402
+from evaluation.cli import main  # noqa: E402
+from evaluation.compare import run_compare  # noqa: E402
+from evaluation.presets import reference  # noqa: E402
+from evaluation.report import write_report  # noqa: E402
+from evaluation.setups import FIG6_SETS, fig6_instants  # noqa: E402
+from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
+from evaluation.store import Store  # noqa: E402
+from evaluation.sweep import make_cells  # noqa: E402
+from evaluation.trial import Sample, TrialResult  # noqa: E402
 
 PAIRS = [(1.0, 0.5), (0.125, 2.0**-8), (0.25, 2.0**-6), (2.0**-4, 2.0**-9)]
 SETUPS = [Setup(5, 0.6), Setup(10, 0.6), Setup(10, 1.8), Setup(10, 2.4), Setup(20, 3.0)]

@@ -16,7 +16,6 @@ from pathlib import Path
 import pytest
 
 from evaluation import PolicySpec, Setup
-from evaluation.report import write_report
 from evaluation.store import WALL_CLOCK_COLUMNS, Store, StoreError
 from conftest import count_ok
 from evaluation.sweep import PoolBackend, make_cells, run_sweep
@@ -185,6 +184,8 @@ CELLS = make_cells([PolicySpec("random")], [Setup(3, None)], range(2), 2.0, samp
 
 
 def test_a_database_of_another_code_version_is_refused_by_sweeps_and_reports(tmp_path):
+    pytest.importorskip("matplotlib", reason="reports draw with matplotlib (the eval extra)")
+    from evaluation.report import write_report
     db = tmp_path / "r.db"
     with Store(db) as store:
         run_sweep(CELLS, store, workers=1, progress=False, version="chainenv-0.0.9/measures-1")

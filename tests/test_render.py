@@ -7,14 +7,15 @@ import importlib.util
 
 import numpy as np
 import pytest
-from PIL import Image
 
-from chainenv.config import ChainEnvConfig
-from chainenv.layout import Led
-from chainenv.path import analyse_chains
-from chainenv.render import (BEHAVIOUR_COLOURS, FLOOR, HEADING, LED_COLOURS, PATH, RANGE, ROBOT_BODY, WALL,
-                             WALL_WIDTH, HumanWindow, render_frame, write_png, write_video)
-from chainenv.world import WorldState, make_state
+Image = pytest.importorskip("PIL.Image", reason="the render tests write images with Pillow (the render extra)")
+
+from chainenv.config import ChainEnvConfig  # noqa: E402
+from chainenv.layout import Led  # noqa: E402
+from chainenv.path import analyse_chains  # noqa: E402
+from chainenv.render import (BEHAVIOUR_COLOURS, FLOOR, HEADING, LED_COLOURS, PATH, RANGE, ROBOT_BODY,  # noqa: E402
+                             WALL, WALL_WIDTH, HumanWindow, render_frame, write_png, write_video)
+from chainenv.world import WorldState, make_state  # noqa: E402
 
 SIZE = 600
 RANGES = [0.8, 0.5, 0.5, 0.5]  # red, blue, green, yellow

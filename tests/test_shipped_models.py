@@ -34,7 +34,11 @@ def test_a_shipped_model_loads_and_acts_on_a_fresh_env(level, distance):
     assert np.abs(env.world_state.positions - start).max() > 0.01  # the robots moved
 
 
-def test_a_shipped_model_runs_a_trial_through_an_evaluation_spec():
+def test_a_shipped_model_runs_a_trial_through_an_evaluation_spec_and_forms_a_path():
+    """docs/learning.md: the shipped behaviours model succeeds in every trial at (10, 0.6), median 14 s; a trial
+    that succeeds ends 100 s (the hold) after its path formed."""
     spec = PolicySpec("policies.learned.from_file", {"path": str(MODELS / "ppo_behaviours_10x0.6.zip")})
-    result = run_trial(spec, Setup(10, 0.6), seed=5, time_limit=30.0)
-    assert result.steps == 250 or result.success
+    result = run_trial(spec, Setup(10, 0.6), seed=5, time_limit=200.0)
+    assert result.success and result.path_robots
+    assert result.completion_time < 60.0
+    assert abs(result.sim_time - (result.completion_time + 100.0)) <= 0.24

@@ -2,6 +2,11 @@
 the CLI writes a model, checkpoints and TensorBoard events, and resumes from a checkpoint."""
 
 import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +22,7 @@ from policies.learned import LearnedPolicy, ModelCard, attach_card  # noqa: E402
 from training import train_ppo  # noqa: E402
 from training.vec_env import ParallelVecEnv  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--robots", "3", "--distance", "0.6", "--copies", "1", "--n-steps", "128", "--batch-size", "64",
         "--n-epochs", "2", "--episode-time", "30", "--no-progress"]
 
@@ -104,3 +110,57 @@ def test_curves_are_written_from_a_runs_tensorboard_logs(tmp_path):
     assert image.shape[1] > image.shape[0] > 200 and image.std() > 10  # a drawn figure, not a blank page
     with pytest.raises(SystemExit):
         curves.main([str(tmp_path / "no_such_run"), "--out", str(tmp_path / "x")])
+
+
+def test_cli_refuses_a_folder_that_holds_a_run_unless_resume_or_overwrite(tmp_path, capsys):
+    out = tmp_path / "run"
+    train_ppo.main([*TINY, "--total-steps", "200", "--out", str(out)])
+    model = (out / "model.zip").read_bytes()
+    with pytest.raises(SystemExit) as exit_info:
+        train_ppo.main([*TINY, "--total-steps", "200", "--out", str(out)])
+    assert exit_info.value.code == 2 and "already holds a run" in capsys.readouterr().err
+    assert (out / "model.zip").read_bytes() == model and len(list((out / "tb").iterdir())) == 1
+    assert train_ppo.main([*TINY, "--total-steps", "200", "--out", str(out), "--overwrite"]) == 0
+    assert len(list((out / "tb").iterdir())) == 1, "the old run's TensorBoard events were kept beside the new ones"
+    assert train_ppo.main([*TINY, "--total-steps", "400", "--out", str(out), "--resume", str(out / "model.zip")]) == 0
+    assert PPO.load(out / "model.zip").num_timesteps >= 400
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda p: None, ["argument --resume", "no model file"]),
+    (lambda p: p.write_text("{}"), ["argument --resume", "not a zip file"]),
+])
+def test_cli_resume_from_a_missing_or_non_zip_file_is_one_line(make, words, tmp_path, capsys):
+    model = tmp_path / "x.zip"
+    make(model)
+    with pytest.raises(SystemExit) as exit_info:
+        train_ppo.main([*TINY, "--total-steps", "200", "--out", str(tmp_path / "run"), "--resume", str(model)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and all(w in err for w in words) and "x.zip.zip" not in err, err
+    assert not (tmp_path / "run").exists()
+
+
+def test_cli_resume_from_a_model_of_another_layout_is_one_line_and_writes_nothing(tmp_path, capsys):
+    other = tmp_path / "other"
+    train_ppo.main([*TINY, "--total-steps", "200", "--out", str(other), "--set", "ir_count=8"])
+    assert train_ppo.main([*TINY, "--total-steps", "400", "--out", str(tmp_path / "run"), "--resume",
+                           str(other / "model.zip")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: --resume") and "ir_count=8" in err and "ir_count=15" in err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "run").exists()
+
+
+def test_ctrl_c_saves_the_model(tmp_path):
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "training.train_ppo", *TINY, "--total-steps", "10000000", "--out", str(out)]
+    run = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob("tb/ppo_*")) and time.monotonic() < deadline and run.poll() is None:
+        time.sleep(0.1)
+    time.sleep(2.0)  # well inside learn()
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 130, err
+    assert "interrupted at" in err and "Traceback" not in err, err
+    assert PPO.load(out / "model.zip").num_timesteps > 0
+    assert {p.name for p in out.iterdir()} <= set(train_ppo.RUN_OUTPUTS)  # no temporary file left

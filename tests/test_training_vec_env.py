@@ -138,3 +138,41 @@ def test_standard_supersuit_recipe_runs_on_the_unmodified_env():
             ends += 1
             assert all("terminal_observation" in info and "episode" in info for info in infos)
     assert ends == 2  # two time-limit ends in 250 steps of 100
+
+
+def test_sb3s_video_recorder_records_the_copies_side_by_side(tmp_path):
+    pytest.importorskip("moviepy", reason="SB3's VecVideoRecorder writes with moviepy (the dev extra)")
+    from stable_baselines3.common.vec_env import VecVideoRecorder
+    from stable_baselines3.common.vec_env.base_vec_env import tile_images
+
+    venv = ParallelVecEnv(factory(render_mode="rgb_array", max_cycles=50), COPIES)
+    venv.reset()
+    images = venv.get_images()
+    assert len(images) == venv.num_envs and all(i.shape == (600, 600, 3) and i.dtype == np.uint8 for i in images)
+    frame = venv.render()
+    assert frame.size == COPIES * images[0].size  # one picture per copy, tiled: not one per slot
+    assert np.array_equal(frame, tile_images(images[::N]))
+    recorder = VecVideoRecorder(venv, str(tmp_path), record_video_trigger=lambda step: step == 0, video_length=10,
+                                name_prefix="chain")
+    recorder.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(12):
+        recorder.step(random_actions(venv, rng))
+    recorder.close()
+    (video,) = tmp_path.glob("chain-step-0-to-step-10.mp4")
+    assert video.stat().st_size > 1000
+
+
+def test_without_rgb_array_copies_render_gives_nothing():
+    venv = ParallelVecEnv(factory(), COPIES)
+    venv.reset()
+    with pytest.warns(UserWarning, match="no `render_mode`"):
+        assert venv.render_mode is None and venv.render() is None
+
+
+@pytest.mark.parametrize("shape", [(N * COPIES,), (N, 6), (N * COPIES + 1, 6), (N * COPIES, 5)])
+def test_a_batch_of_the_wrong_shape_names_the_shape(shape):
+    venv = ParallelVecEnv(factory(), COPIES)
+    venv.reset()
+    with pytest.raises(ValueError, match=rf"actions of shape \({shape[0]},.*expected \({N * COPIES}, 6\)"):
+        venv.step(np.zeros(shape, dtype=np.float32))
