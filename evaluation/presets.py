@@ -5,8 +5,8 @@ Each preset builds its cells for a number of trials and a time limit (the paper'
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from evaluation.policies import PolicySpec
 from evaluation.setups import (FIG6_SETS, PAPER_SETUPS, PARAMETER_GRID, TIME_LIMIT, TRIALS, Setup,

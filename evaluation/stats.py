@@ -83,7 +83,8 @@ def group_trials(rows: list[dict[str, Any]]) -> list[Group]:
     buckets: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
         if row["status"] == "ok":
-            buckets[(row["policy"], row["params"], row["n_robots"], row["prey_distance"], row["time_limit"])].append(row)
+            key = (row["policy"], row["params"], row["n_robots"], row["prey_distance"], row["time_limit"])
+            buckets[key].append(row)
     groups = []
     for (policy, params, n_robots, d, limit), members in sorted(buckets.items(), key=lambda kv: _sort_key(kv[0])):
         times = tuple(float(r["completion_time"]) for r in members if r["success"])

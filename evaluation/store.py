@@ -10,9 +10,10 @@ from __future__ import annotations
 import functools
 import json
 import sqlite3
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, TypeVar
+from typing import Any, TypeVar
 
 from evaluation.setups import Setup
 from evaluation.trial import BEHAVIOURS, Sample, TrialResult

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Iterable
+from typing import Any
 
 import chainenv
 from evaluation.measures import ExplorationGrid, behaviour_counts, chain_measures

@@ -1,4 +1,5 @@
-"""Measures on hand-placed worlds (SPEC 6): the exploration grid counts known discs, the longest chain of a placed chain."""
+"""Measures on hand-placed worlds (SPEC 6): the exploration grid counts known discs, the longest chain of a placed
+chain."""
 
 import math
 

@@ -16,9 +16,10 @@ import json
 import shutil
 import sys
 import zipfile
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import torch
 from pettingzoo import ParallelEnv
@@ -30,7 +31,7 @@ import chainenv
 from policies.atomic import atomic_path, write_text_atomic
 from policies.behaviour_wrapper import BehaviourActions
 from policies.config_options import HelpFormatter, add_set_option, overrides_from
-from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card, read_card
+from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card
 from training.callbacks import ChartsCallback, TqdmCallback
 from policies.protocol import steps_for
 from training.vec_env import ParallelVecEnv
