@@ -13,6 +13,8 @@ from evaluation.store import Store
 from policies import run as main_job
 from policies.config_options import fields_help, parse_override
 
+NO_OUTPUTS = ["--png", "", "--gif", ""]  # the main job's pictures need Pillow; these tests need none
+
 
 @pytest.mark.parametrize("text, expected", [
     ("ir_count=8", ("ir_count", 8)),
@@ -50,12 +52,12 @@ def test_the_help_lists_every_field_with_its_own_help_text(capsys):
 
 def test_the_main_job_refuses_a_field_its_own_options_set(capsys):
     with pytest.raises(SystemExit) as exit_info:
-        main_job.parse_args(["--set", "n_robots=3"])
+        main_job.parse_args([*NO_OUTPUTS, "--set", "n_robots=3"])
     assert exit_info.value.code == 2 and "n_robots is set by --robots" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        main_job.parse_args(["--set", "ir_count=8", "--set", "ir_count=9"])
+        main_job.parse_args([*NO_OUTPUTS, "--set", "ir_count=8", "--set", "ir_count=9"])
     assert "given twice" in capsys.readouterr().err
-    assert main_job.parse_args(["--set", "ir_count=8"]).overrides == {"ir_count": 8}
+    assert main_job.parse_args([*NO_OUTPUTS, "--set", "ir_count=8"]).overrides == {"ir_count": 8}
 
 
 def test_a_sweep_records_its_overrides_in_the_key_beside_the_defaults(tmp_path, capsys):

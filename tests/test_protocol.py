@@ -20,6 +20,7 @@ from policies import PAPER_PAIR, ChainController, default_policy_seed
 from policies import run as main_job
 
 ROOT = Path(__file__).resolve().parents[1]
+NO_OUTPUTS = ["--png", "", "--gif", ""]  # the main job's pictures need Pillow; these tests need none
 
 
 def test_the_paper_pair_is_two_to_the_minus_3_and_8_and_every_default_reads_it():
@@ -27,7 +28,7 @@ def test_the_paper_pair_is_two_to_the_minus_3_and_8_and_every_default_reads_it()
     assert round(PAPER_PAIR[1], 3) == 0.004  # what the paper prints
     controller = ChainController()
     assert (controller.p_explore_to_chain, controller.p_chain_to_explore) == PAPER_PAIR
-    args = main_job.parse_args([])
+    args = main_job.parse_args(NO_OUTPUTS)
     assert (args.p_explore_to_chain, args.p_chain_to_explore) == PAPER_PAIR
     assert resolve_spec(PolicySpec("reference")).params == dict(zip(PAIR_KEYS, PAPER_PAIR))
     assert FIG6_SETS[3].pair == best_pair_stand_in(Setup(10, 1.8)) == best_pair_stand_in(Setup(10, 2.4)) == PAPER_PAIR
@@ -56,12 +57,12 @@ def test_no_module_spells_the_pair_itself():
 def test_the_policy_seed_rule_is_one_function():
     cell = make_cells([PolicySpec("reference")], [Setup(5, 0.6)], [3], 200.0)[0]
     assert cell.policy_seed == default_policy_seed(3) != 3
-    assert main_job.parse_args(["--seed", "3"]).policy_seed is None  # the main job derives it the same way
+    assert main_job.parse_args([*NO_OUTPUTS, "--seed", "3"]).policy_seed is None  # the main job derives it the same way
 
 
 def test_the_main_job_reproduces_the_stored_trial_it_names(tmp_path, capsys):
-    argv = ["--robots", "5", "--distance", "0.6", "--seed", "3", "--time-limit", "200", "--quiet", "--gif", "",
-            "--png", str(tmp_path / "final.png"), "--set", "ir_noise=0.01"]
+    argv = ["--robots", "5", "--distance", "0.6", "--seed", "3", "--time-limit", "200", "--quiet", *NO_OUTPUTS,
+            "--set", "ir_noise=0.01"]
     assert main_job.main(argv) == 0
     out = capsys.readouterr().out
     policy_seed = int(re.search(r"policy seed (\d+)", out).group(1))
