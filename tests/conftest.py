@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sqlite3
 from pathlib import Path
@@ -15,6 +16,8 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 from chainenv import Led, make_config, make_state  # noqa: E402
 
 FIXED_RANGES = (0.8, 0.5, 0.5, 0.5)  # red, blue, green, yellow
+HAVE_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None  # reports and compare need it (the eval extra)
+NO_OUTPUTS = ["--png", "", "--gif", ""]  # main job options: no pictures (they need Pillow; most tests need none)
 
 
 def placed_state(positions, leds=None, headings=None, prey=None, ranges=FIXED_RANGES, **config_fields):

@@ -10,10 +10,10 @@ import pytest
 import chainenv
 from evaluation.cli import main as evaluation_main
 from evaluation.store import Store
+from conftest import NO_OUTPUTS
 from policies import run as main_job
 from policies.config_options import fields_help, parse_override
 
-NO_OUTPUTS = ["--png", "", "--gif", ""]  # the main job's pictures need Pillow; these tests need none
 
 
 @pytest.mark.parametrize("text, expected", [

@@ -175,6 +175,7 @@ def test_bad_render_mode_and_bad_scene():
 
 
 def test_pettingzoo_render_test():
+    pytest.importorskip("pygame", reason="render_test opens the human window too (the render extra)")
     from pettingzoo.test import render_test
 
     def has_path_colour_or_floor(frame):

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HAVE_MATPLOTLIB
 from evaluation.cli import main
 from evaluation.store import Store, StoreError
 
@@ -88,6 +89,7 @@ def test_an_export_into_a_missing_folder_is_one_line_and_leaves_an_earlier_expor
 
 
 def test_a_report_on_a_policy_not_stored_lists_the_stored_ones(db, tmp_path, capsys):
+    pytest.importorskip("matplotlib", reason="report draws with matplotlib (the eval extra)")
     assert main(["report", str(db), "--out", str(tmp_path / "rep"), "--policy", "refrence"]) == 2
     one_line_error(capsys, "'refrence'", "random (2 trials)")
     assert not (tmp_path / "rep").exists()
@@ -127,9 +129,9 @@ def test_a_db_that_is_not_ours_is_refused_by_every_command_and_never_changed(mak
     path = tmp_path / "x.db"
     make(path)
     before = path.read_bytes()
+    report = [["report", str(path), "--out", str(tmp_path / "rep")]] if HAVE_MATPLOTLIB else []
     for argv in (["sweep", "--policies", "random", "--setups", "3x0.6", "--seeds", "0", "--time-limit", "1", "--db",
-                  str(path), "--workers", "1", "--no-progress"],
-                 ["report", str(path), "--out", str(tmp_path / "rep")],
+                  str(path), "--workers", "1", "--no-progress"], *report,
                  ["export", str(path), "--csv", str(tmp_path / "x.csv")]):
         assert main(argv) == 2, argv
         one_line_error(capsys, str(path), *words)

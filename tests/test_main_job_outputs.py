@@ -12,6 +12,8 @@ import pytest
 
 from policies.atomic import atomic_path
 
+pytest.importorskip("PIL", reason="the main job's pictures need Pillow (the render extra)")
+
 ROOT = Path(__file__).resolve().parents[1]
 EARLIER = b"an earlier result"
 

@@ -17,10 +17,10 @@ from evaluation.stats import PAIR_KEYS
 from evaluation.store import Store
 from evaluation.sweep import make_cells
 from policies import PAPER_PAIR, ChainController, default_policy_seed
+from conftest import NO_OUTPUTS
 from policies import run as main_job
 
 ROOT = Path(__file__).resolve().parents[1]
-NO_OUTPUTS = ["--png", "", "--gif", ""]  # the main job's pictures need Pillow; these tests need none
 
 
 def test_the_paper_pair_is_two_to_the_minus_3_and_8_and_every_default_reads_it():

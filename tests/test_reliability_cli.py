@@ -11,8 +11,9 @@ from pathlib import Path
 
 import pytest
 
+from conftest import HAVE_MATPLOTLIB
 ROOT = Path(__file__).resolve().parents[1]
-RUN_OK = ["--quiet", "--time-limit", "1", "--gif", ""]
+RUN_OK = ["--quiet", "--time-limit", "1", "--gif", "", "--png", ""]
 
 
 def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
@@ -41,7 +42,7 @@ def assert_clear_error(result: subprocess.CompletedProcess, *words: str) -> None
     (["--seed", "-1"], ["--seed"]),
 ])
 def test_main_job_refuses_bad_arguments_by_name(argv, words, tmp_path):
-    result = run(["-m", "policies.run", *RUN_OK, "--png", str(tmp_path / "x.png"), *argv], tmp_path)
+    result = run(["-m", "policies.run", *RUN_OK, *argv], tmp_path)
     assert_clear_error(result, *words)
 
 
@@ -87,8 +88,8 @@ def test_every_command_refuses_a_damaged_database(damage, tmp_path):
         con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
     data = db.read_bytes()
     db.write_bytes(bytes(range(256)) * 64 if damage == "random_bytes" else data[: len(data) // 2])
-    for args in (sweep(), ["-m", "evaluation", "report", "x.db", "--out", "rep"],
-                 ["-m", "evaluation", "export", "x.db", "--csv", "x.csv"]):
+    report = [["-m", "evaluation", "report", "x.db", "--out", "rep"]] if HAVE_MATPLOTLIB else []
+    for args in (sweep(), *report, ["-m", "evaluation", "export", "x.db", "--csv", "x.csv"]):
         result = run(args, tmp_path)
         assert_clear_error(result, "x.db")
         assert "malformed" in result.stderr or "not a database" in result.stderr, result.stderr
