@@ -13,6 +13,7 @@ import json
 import math
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -149,6 +150,15 @@ def run_episode(env: chainenv.ChainEnv, controller: ChainController, seed: int, 
                           behaviour_counts={b.name.lower(): int(counts[b]) for b in Behaviour})
 
 
+def _write_whole(path: str, write: Callable[[Path], object]) -> None:
+    """`write(temporary)`, then the temporary file becomes `path`; an OSError names `path`."""
+    try:
+        with atomic_path(path) as temporary:
+            write(temporary)
+    except OSError as error:
+        raise OSError(error.errno, error.strerror or str(error), path) from error
+
+
 def trial_description(args: argparse.Namespace, policy_seed: int) -> str:
     """The stored trial this run reproduces, and the sweep that stores it."""
     setup = f"{args.robots}x{args.distance:g}"
@@ -184,21 +194,30 @@ def main(argv: list[str] | None = None) -> int:
         first = "never" if outcome.first_path_time is None else f"first at {outcome.first_path_time:.1f} s"
         print(f"no success within {outcome.sim_time:.0f} s (a path existed: {first})")
     print("behaviours at the end: " + ", ".join(f"{k} {v}" for k, v in outcome.behaviour_counts.items()))
+    try:
+        write_outputs(args, env, controller, frames)
+    except OSError as error:  # a full disk, a folder made read-only meanwhile: the earlier files are intact
+        print(f"error: cannot write {error.filename}: {error.strerror}; the earlier file is left as it was",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def write_outputs(args: argparse.Namespace, env: chainenv.ChainEnv, controller: ChainController,
+                  frames: list[np.ndarray]) -> None:
+    """The final picture and the episode video, each written whole or not at all."""
     from chainenv.render import render_frame, write_png, write_video
 
     if args.png:
         final = render_frame(env.world_state, env.chain_analysis, behaviours=controller.behaviours)
-        with atomic_path(args.png) as temporary:
-            write_png(final, temporary)
+        _write_whole(args.png, lambda temporary: write_png(final, temporary))
         print(f"picture of the final state: {args.png}")
     if frames:
         frames.append(render_frame(env.world_state, env.chain_analysis, size=args.gif_size,
                                    behaviours=controller.behaviours))
-        with atomic_path(args.gif) as temporary:
-            write_video(frames, temporary)
+        _write_whole(args.gif, lambda temporary: write_video(frames, temporary))
         print(f"episode {Path(args.gif).suffix[1:].upper()} ({len(frames)} frames, one per {args.gif_every:g} s): "
               f"{args.gif}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -4,6 +4,8 @@ so a bad option or a failure never replaces an earlier picture (issue 14)."""
 from __future__ import annotations
 
 import os
+import resource
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -89,3 +91,20 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def test_a_write_that_fails_at_the_end_of_the_run_leaves_the_earlier_outputs(earlier):
+    """The OS refuses files over 8 kB (RLIMIT_FSIZE): the final PNG fits, the episode GIF does not."""
+    def small_files_only() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
+        resource.setrlimit(resource.RLIMIT_FSIZE, (8000, 8000))
+
+    code = "import sys; from policies.run import main; sys.exit(main(sys.argv[1:]))"
+    result = subprocess.run([sys.executable, "-c", code, "--robots", "3", "--distance", "0.6", "--time-limit", "60",
+                             "--quiet", "--gif-every", "1"], cwd=earlier, capture_output=True, text=True,
+                            timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)}, preexec_fn=small_files_only)
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
+    assert "cannot write" in result.stderr and "episode.gif" in result.stderr, result.stderr
+    assert (earlier / "out" / "episode.gif").read_bytes() == EARLIER
+    assert (earlier / "out" / "final.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the one that fitted
+    assert sorted(p.name for p in (earlier / "out").iterdir()) == ["episode.gif", "final.png"]
