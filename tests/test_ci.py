@@ -21,3 +21,11 @@ def test_the_constraints_pin_what_the_golden_trajectories_depend_on():
     for package in ("numpy", "pymunk", "cffi", "numba", "llvmlite", "torch", "stable_baselines3", "ruff"):
         assert re.fullmatch(r"\d+(\.\d+)+", pins.get(package, "")), package
     assert pins["torch"] == "2.13.0"
+
+
+def test_the_readmes_quick_start_runs():
+    readme = (ROOT / "README.md").read_text()
+    (code,) = re.findall(r"```python\n(.*?)```", readme, flags=re.DOTALL)
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - the README's own example
+    assert namespace["frame"].shape == (600, 600, 3) and namespace["infos"]["robot_0"]["time"] >= 60
