@@ -159,7 +159,11 @@ def test_ctrl_c_saves_the_model(tmp_path):
         time.sleep(0.1)
     time.sleep(2.0)  # well inside learn()
     run.send_signal(signal.SIGINT)
-    _, err = run.communicate(timeout=120)
+    try:
+        _, err = run.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        run.kill()
+        pytest.fail(f"still training 120 s after Ctrl-C: {run.communicate()[1][-2000:]}")
     assert run.returncode == 130, err
     assert "interrupted at" in err and "Traceback" not in err, err
     assert PPO.load(out / "model.zip").num_timesteps > 0

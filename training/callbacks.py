@@ -1,6 +1,11 @@
-"""SB3 callbacks for training: named episode scalars (`charts/...`) and a plain tqdm progress bar."""
+"""SB3 callbacks for training: named episode scalars (`charts/...`), a plain tqdm progress bar, and a clean stop on
+Ctrl-C."""
 
 from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Callable
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -54,3 +59,26 @@ class TqdmCallback(BaseCallback):
 
     def _on_training_end(self) -> None:
         self._bar.close()
+
+
+class StopOnInterrupt(BaseCallback):
+    """Ctrl-C (SIGINT) ends `learn` after the current step instead of raising inside it, so that the model is whole
+    and can be saved; a second Ctrl-C raises KeyboardInterrupt at once. `watch()` installs the handler (main thread
+    only) and returns a function that puts the previous one back."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.requested = False
+
+    def watch(self) -> Callable[[], None]:
+        if threading.current_thread() is not threading.main_thread():
+            return lambda: None  # signals reach the main thread only; a KeyboardInterrupt there still saves
+        previous = signal.signal(signal.SIGINT, self._request)
+        return lambda: signal.signal(signal.SIGINT, previous)
+
+    def _request(self, signum: int, frame: object) -> None:
+        self.requested = True
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    def _on_step(self) -> bool:
+        return not self.requested

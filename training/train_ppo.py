@@ -32,8 +32,8 @@ from policies.atomic import atomic_path, write_text_atomic
 from policies.behaviour_wrapper import BehaviourActions
 from policies.config_options import HelpFormatter, add_set_option, overrides_from
 from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card
-from training.callbacks import ChartsCallback, TqdmCallback
 from policies.protocol import steps_for
+from training.callbacks import ChartsCallback, StopOnInterrupt, TqdmCallback
 from training.vec_env import ParallelVecEnv
 
 EVAL_SEED_BASE = 1_000_000  # held-out evaluation seeds start here; training copies use seed .. seed + copies - 1
@@ -121,8 +121,8 @@ def make_vec_env(cfg: TrainConfig, distance: float) -> VecEnv:
 def train(cfg: TrainConfig) -> Path:
     """Run the whole training (every curriculum stage), save OUT/model.zip and return its path.
 
-    A --resume model is checked before OUT is touched. Ctrl-C saves the model reached so far to OUT/model.zip and
-    raises `KeyboardInterrupt` again."""
+    A --resume model is checked before OUT is touched. Ctrl-C stops after the current step, saves the model reached
+    so far to OUT/model.zip and raises `KeyboardInterrupt` (a second Ctrl-C interrupts at once, and saves too)."""
     torch.set_num_threads(cfg.torch_threads)
     venv = make_vec_env(cfg, cfg.distance[0])
     model = make_model(cfg, venv)
@@ -131,8 +131,12 @@ def train(cfg: TrainConfig) -> Path:
     write_text_atomic(cfg.out / "train_config.json", json.dumps(_jsonable(cfg), indent=2) + "\n")
     path = cfg.out / "model.zip"
     shares = [cfg.total_steps * (i + 1) // len(cfg.distance) for i in range(len(cfg.distance))]
+    stop = StopOnInterrupt()
+    unwatch = stop.watch()
     try:
         for stage, (distance, stage_end) in enumerate(zip(cfg.distance, shares)):
+            if stop.requested:
+                break
             if stage > 0:
                 venv.close()
                 venv = make_vec_env(cfg, distance)
@@ -140,18 +144,21 @@ def train(cfg: TrainConfig) -> Path:
             remaining = stage_end - model.num_timesteps
             if remaining <= 0:
                 continue
-            callbacks = [ChartsCallback(cfg.robots),
+            callbacks = [stop, ChartsCallback(cfg.robots),
                          CheckpointCallback(max(cfg.checkpoint_every // venv.num_envs, 1),
                                             str(cfg.out / "checkpoints"), name_prefix="ppo")]
             if cfg.progress:
                 callbacks.append(TqdmCallback(remaining))
             model.learn(remaining, callback=callbacks, tb_log_name="ppo", reset_num_timesteps=False)
+        if stop.requested:
+            raise KeyboardInterrupt
     except KeyboardInterrupt:
         save_model(model, path)
         print(f"interrupted at {model.num_timesteps} steps: model saved to {path}; continue with --resume {path} "
               f"--out {cfg.out}", file=sys.stderr)
         raise
     finally:
+        unwatch()
         venv.close()
     save_model(model, path)
     if cfg.eval_trials:
