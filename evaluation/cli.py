@@ -17,7 +17,7 @@ from evaluation.presets import PRESETS
 from evaluation.setups import Setup, parse_setup
 from evaluation.store import Store, StoreError
 from evaluation.sweep import Backend, SweepError, make_cells, run_sweep
-from policies.config_options import HelpFormatter, add_set_option, overrides_from
+from policies.config_options import SHORT_USAGE, HelpFormatter, add_set_option, overrides_from
 
 
 def policy_arg(text: str) -> PolicySpec:
@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m evaluation", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     sweep = sub.add_parser("sweep", help="run a preset or a grid of cells into a results DB (resumes)",
-                           formatter_class=HelpFormatter)
+                           formatter_class=HelpFormatter, usage=SHORT_USAGE)
     sweep.add_argument("--preset", choices=sorted(PRESETS), help="; ".join(f"{k}: {v.description}"
                                                                           for k, v in PRESETS.items()))
     sweep.add_argument("--policies", nargs="+", type=policy_arg, metavar="SPEC", help="instead of a preset")
@@ -135,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--config", type=config_arg, metavar="JSON",
                         help="the config overrides of the trials to report, when the DB holds several ('{}' = none)")
     compare = sub.add_parser("compare", help="two or more policies on the same setups and seeds",
-                             formatter_class=HelpFormatter)
+                             formatter_class=HelpFormatter, usage=SHORT_USAGE)
     compare.add_argument("--policies", nargs="+", type=policy_arg, required=True, metavar="SPEC")
     compare.add_argument("--setups", nargs="+", type=setup_arg, required=True, metavar="NxD")
     compare.add_argument("--seeds", type=seeds_arg, required=True)

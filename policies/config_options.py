@@ -14,6 +14,8 @@ from typing import Any
 import chainenv
 
 NONE_TEXT = "none"  # the value text of None, for the one optional field (prey_distance)
+SHORT_USAGE = "%(prog)s [options] (--help lists them)"
+"""The usage line of commands with many options, so that a usage error is two lines, not a screen."""
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):

@@ -21,7 +21,7 @@ import numpy as np
 
 import chainenv
 from policies.atomic import atomic_path
-from policies.config_options import HelpFormatter, add_set_option, overrides_from
+from policies.config_options import SHORT_USAGE, HelpFormatter, add_set_option, overrides_from
 from policies.controller import Behaviour, ChainController
 from policies.paper_pair import PAPER_PAIR
 from policies.protocol import default_policy_seed, steps_for
@@ -55,7 +55,7 @@ GIF_SIZES = (16, 4096)  # smallest and largest GIF frame side in pixels
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m policies.run", description=__doc__.split("\n\n")[0],
-                                     formatter_class=HelpFormatter)
+                                     formatter_class=HelpFormatter, usage=SHORT_USAGE)
     parser.add_argument("--robots", "-n", type=int, default=10, help="number of robots N")
     parser.add_argument("--distance", "-d", type=float, default=1.8, help="nest-prey distance D in metres")
     parser.add_argument("--p-explore-to-chain", type=probability, default=PAPER_PAIR[0],

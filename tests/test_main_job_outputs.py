@@ -39,7 +39,7 @@ def earlier(tmp_path):
 
 def assert_refused_before_the_episode(result: subprocess.CompletedProcess, folder: Path, *words: str) -> None:
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
-    assert all(w in result.stderr for w in words), result.stderr
+    assert all(w in result.stderr for w in words) and len(result.stderr.strip().splitlines()) == 2, result.stderr
     assert "trial:" not in result.stdout, "the episode started"
     assert sorted(p.name for p in (folder / "out").iterdir()) == ["episode.gif", "final.png"]
     assert all((folder / "out" / n).read_bytes() == EARLIER for n in ("episode.gif", "final.png"))

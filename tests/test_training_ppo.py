@@ -137,6 +137,7 @@ def test_cli_resume_from_a_missing_or_non_zip_file_is_one_line(make, words, tmp_
         train_ppo.main([*TINY, "--total-steps", "200", "--out", str(tmp_path / "run"), "--resume", str(model)])
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and all(w in err for w in words) and "x.zip.zip" not in err, err
+    assert len(err.strip().splitlines()) == 2, err  # a short usage line, then the error
     assert not (tmp_path / "run").exists()
 
 

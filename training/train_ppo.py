@@ -30,7 +30,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor
 import chainenv
 from policies.atomic import atomic_path, write_text_atomic
 from policies.behaviour_wrapper import BehaviourActions
-from policies.config_options import HelpFormatter, add_set_option, overrides_from
+from policies.config_options import SHORT_USAGE, HelpFormatter, add_set_option, overrides_from
 from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card
 from policies.protocol import steps_for
 from training.callbacks import ChartsCallback, StopOnInterrupt, TqdmCallback
@@ -224,7 +224,7 @@ def _jsonable(cfg: TrainConfig) -> dict[str, Any]:
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
     """The command line -> a TrainConfig; options and help come from the dataclass fields."""
     parser = argparse.ArgumentParser(prog="python -m training.train_ppo", description=__doc__.split("\n\n")[0],
-                                     formatter_class=HelpFormatter)
+                                     formatter_class=HelpFormatter, usage=SHORT_USAGE)
     for f in fields(TrainConfig):
         option = "--" + f.name.replace("_", "-")
         extra = {k: v for k, v in f.metadata.items() if k not in ("help", "cli")}
