@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.failures import BREAK_CLASSES, FINISHED_BEHAVIOUR, RESTORED_WITHIN, BreakRecorder
+from evaluation.failures import BREAK_CLASSES, FINISHED_BEHAVIOUR, BreakRecorder
+from evaluation.measures import TOLERATED_BREAK as RESTORED_WITHIN
 from evaluation.policies import PolicySpec, resolve_spec
 from evaluation.setups import Setup
 from evaluation.trial import code_version, run_trial
@@ -90,6 +91,10 @@ def read_records(path: Path) -> list[dict]:
     return records
 
 
+def _share(k: int, n: int) -> str:
+    return f"{100 * k / n:.0f} %" if n else "—"
+
+
 def summarise(records: list[dict], policy: PolicySpec, time_limit: float) -> str:
     """Markdown: per setup, the break classes' shares and the chain statistics of the trials without a path."""
     by_setup: dict[str, list[dict]] = defaultdict(list)
@@ -106,7 +111,6 @@ def summarise(records: list[dict], policy: PolicySpec, time_limit: float) -> str
         breaks = [b for r in rs for b in r["breaks"]]
         counts = Counter(b["cause"] for b in breaks)
         n = len(breaks)
-        share = (lambda k: f"{100 * k / n:.0f} %") if n else (lambda k: "—")
         flicker = sum(b["restored_after"] is not None and b["restored_after"] <= RESTORED_WITHIN for b in breaks)
         crowd = sum(b["crowd"] > 0 for b in breaks)
         held = f"{np.median([b['held'] for b in breaks]):.1f}" if breaks else "—"
@@ -114,8 +118,8 @@ def summarise(records: list[dict], policy: PolicySpec, time_limit: float) -> str
         finished = (f"{100 * sum(b['tail_behaviour'] == FINISHED_BEHAVIOUR for b in reported) / len(reported):.0f} %"
                     if reported else "—")
         lines.append(f"| {setup} | {len(rs)} | {sum(r['success'] for r in rs)} | {n} | "
-                     + " | ".join(share(counts[c]) for c in BREAK_CLASSES)
-                     + f" | {share(flicker)} | {share(crowd)} | {finished} | {held} |")
+                     + " | ".join(_share(counts[c], n) for c in BREAK_CLASSES)
+                     + f" | {_share(flicker, n)} | {_share(crowd, n)} | {finished} | {held} |")
     lines += ["", "## Chains in every trial", "",
               "| setup | trials with no path ever | longest chain reach, max over the trial: median / max (m) | "
               "its robots: median / max | nest-rooted chains, mean over steps | share of steps with >= 2 chains |",

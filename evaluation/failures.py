@@ -29,7 +29,6 @@ import numpy as np
 
 import chainenv
 from chainenv.path import chain_links
-from evaluation.measures import TOLERATED_BREAK as RESTORED_WITHIN  # a break this short is a flicker
 from evaluation.policies import Policy
 
 BREAK_CLASSES = ("tail left", "finished lost", "member left", "led changed", "gap edge", "link stretched", "other")

@@ -122,8 +122,8 @@ def markdown(results: list[RaceResult], time_limit: float, alpha: float, top: in
             rate = f"{100 * len(times) / len(ran):.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]" if len(ran) else "—"
             median = format_seconds(float(np.median(times))) if len(times) else "—"
             mark = "**" if rank <= top and j not in r.dropped_at else ""
-            lines.append(f"| {rank} | {mark}{candidate_label(r.candidates[j])}{mark} | {status} | {len(ran)} | {rate} | "
-                         f"{median} |")
+            label = f"{mark}{candidate_label(r.candidates[j])}{mark}"
+            lines.append(f"| {rank} | {label} | {status} | {len(ran)} | {rate} | {median} |")
         lines += ["", "Progress: " + "; ".join(r.log), ""]
     return "\n".join(lines) + "\n"
 

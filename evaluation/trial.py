@@ -5,19 +5,19 @@ from __future__ import annotations
 import hashlib
 import math
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable
-
-import numpy as np
+from typing import Any
+from collections.abc import Callable
 
 import chainenv
 from evaluation.measures import ExplorationGrid, TolerantHold, behaviour_counts, chain_measures
 from evaluation.policies import Policy, PolicySpec, make_policy
 from evaluation.setups import TIME_LIMIT, Setup
+from policies.protocol import default_policy_seed, steps_for
 
 BEHAVIOURS = ("search", "explore", "chain", "finished")
-POLICY_SEED_STREAM = 0x5EED  # separates the policy's seed from the env's, which derive from the same trial seed
 _ROOT = Path(__file__).resolve().parent.parent
 TRIAL_CODE = ("chainenv", "policies", "evaluation/trial.py", "evaluation/measures.py", "evaluation/policies.py",
               "evaluation/setups.py")
@@ -95,11 +95,6 @@ class TrialResult:
         return None if self.completion_time is None else self.completion_time * self.setup.n_robots
 
 
-def default_policy_seed(seed: int) -> int:
-    """The policy seed a trial uses when none is given: derived from the trial seed, independent of the env's."""
-    return int(np.random.SeedSequence([seed, POLICY_SEED_STREAM]).generate_state(1)[0])
-
-
 def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed: int | None = None,
               time_limit: float | None = None, sample_times: Iterable[float] | None = None,
               config_overrides: dict[str, Any] | None = None,
@@ -115,7 +110,7 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
     policy_seed = default_policy_seed(seed) if policy_seed is None else int(policy_seed)
     config = chainenv.make_config(n_robots=setup.n_robots, prey_distance=setup.prey_distance,
                                   **(config_overrides or {}))
-    max_cycles = math.ceil(time_limit / config.control_dt - 1e-9)
+    max_cycles = steps_for(time_limit, config.control_dt)
     env = chainenv.parallel_env(config.replace(max_cycles=max_cycles))
     sample_steps = _sample_steps(sample_times or (), config.control_dt, time_limit)
     if isinstance(policy, PolicySpec):

@@ -53,8 +53,8 @@ def controller_params(**changes: Any) -> ControllerParams:
     for key in changes:
         if key not in names:
             close = difflib.get_close_matches(key, names, n=1)
-            raise ValueError(f"unknown controller parameter {key!r}" + (f"; did you mean {close[0]!r}?" if close else "")
-                             + f" (known: {', '.join(names)})")
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(f"unknown controller parameter {key!r}{hint} (known: {', '.join(names)})")
     return ControllerParams(**changes)
 
 
