@@ -167,9 +167,7 @@ class ChainController:
         lost = explore & ~p.sees_chain
         self._become(lost, SEARCH)
         explore = explore & ~lost
-        # "In case a robot becomes an explorer by leaving a chain, it moves back to the nest from where it can then
-        # start to follow a different chain" (paper 4): a homeward explorer ignores the prey until it is back.
-        prey_seen = p.seen[:, RED] & ~self.homeward
+        prey_seen = p.seen[:, RED]  # Fig. 4's prey transitions hold for every explorer, homeward ones too
         finish = explore & prey_seen & (p.distance[:, RED] < PREY_FINISH_DISTANCE)
         self._become(finish, FINISHED)
         # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer heads for it and joins as the
@@ -234,8 +232,9 @@ class ChainController:
                                    self._rng)
 
     def _explore(self, p: Perception) -> np.ndarray:
-        """Pass round the followed chain member at chain spacing, outward to the tail or homeward to the nest;
-        an outward explorer heads for a prey in view (to finish next to it), a homeward one moves back to the nest."""
+        """Pass round the followed chain member at `orbit_radius`, outward to the tail or homeward to the nest; an
+        outward explorer heads for a prey in view (to finish next to it). A homeward one does not: "In case a robot
+        becomes an explorer by leaving a chain, it moves back to the nest" (paper 4)."""
         along = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
                                       self.model.orbit_radius)
         to_prey = p.seen[:, RED] & ~self.homeward

@@ -131,8 +131,8 @@ def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviou
                         homeward: np.ndarray, nearest_chain: int, join_draw: float, p_join: float,
                         prey_finish: float, reached_below: float, nest_arrival: float, prey_join: float) -> None:
     """One explorer that sees a chain colour: finish, join at the prey, go on along the chain, join at the tail,
-    or arrive at the nest (`ChainController._explore_transitions`). A homeward explorer ignores the prey."""
-    if not homeward[i] and _sees(obs, i, ir_count, k, RED):
+    or arrive at the nest (`ChainController._explore_transitions`)."""
+    if _sees(obs, i, ir_count, k, RED):
         if _nearest(obs, i, ir_count, k, RED, 2) < prey_finish:
             behaviour[i] = FINISHED
             return

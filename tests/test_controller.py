@@ -138,17 +138,19 @@ def beside_green_member(prey=None):
 @pytest.mark.parametrize("use_kernels", [True, False])
 def test_an_explorer_that_left_a_chain_moves_back_to_the_nest_past_a_prey_in_view(use_kernels):
     # paper 4: "In case a robot becomes an explorer by leaving a chain, it moves back to the nest"
-    near = beside_green_member(prey=(1.5, 0.0))  # prey centre 0.22 m away
-    outward, homeward = explorer(False, use_kernels), explorer(True, use_kernels)
-    outward.act(near)
-    assert outward.behaviours[0] == Behaviour.FINISHED, "an outward explorer finishes next to the prey"
-    for _ in range(3):
-        assert led_of(homeward.act(near)["robot_0"]) == Led.OFF
-    assert homeward.behaviours[0] == Behaviour.EXPLORE and homeward.homeward[0], "no finish on the way home"
     with_prey, no_prey = beside_green_member(prey=(1.65, 0.0)), beside_green_member()  # 0.37 m: no finish
     for is_homeward in (False, True):
         moves = [explorer(is_homeward, use_kernels).act(obs)["robot_0"] for obs in (with_prey, no_prey)]
         assert np.array_equal(*moves) == is_homeward, "only an outward explorer turns to the prey"
+
+
+@pytest.mark.parametrize("use_kernels", [True, False])
+def test_every_explorer_finishes_next_to_the_prey(use_kernels):
+    # Fig. 4, Explore -> Finished "if the prey is detected at a distance of less than 30 cm", whichever way it goes
+    near = beside_green_member(prey=(1.5, 0.0))  # prey centre 0.22 m away
+    for is_homeward in (False, True):
+        c = explorer(is_homeward, use_kernels)
+        assert led_of(c.act(near)["robot_0"]) == Led.YELLOW and c.behaviours[0] == Behaviour.FINISHED
 
 
 def test_misaligned_member_aligns_and_the_angle_grows():
