@@ -7,8 +7,8 @@ from evaluation.cli import main
 from evaluation.race import race
 from evaluation.store import Store
 
-CANDIDATES = [PolicySpec("reference"), PolicySpec("random"),
-              PolicySpec("reference", {"p_explore_to_chain": 1.0, "p_chain_to_explore": 0.5})]
+CANDIDATES = [PolicySpec("reference", {"p_explore_to_chain": 1.0, "p_chain_to_explore": 0.5}), PolicySpec("random"),
+              PolicySpec("reference", {"p_explore_to_chain": 0.5, "p_chain_to_explore": 0.25})]
 INSTANCES = [(Setup(5, 0.6), seed) for seed in range(8)]
 
 
