@@ -1,0 +1,209 @@
+"""The compiled, batched trial engine: many trials of the reference controller at once, each a `TrialResult`.
+
+    results = run_compiled([EngineTrial(Setup(10, 1.8), seed) for seed in range(100)])
+
+Trials are grouped by N (and config overrides); each group runs in a `chainenv.batch.BatchWorld` of up to
+`batch_size` slots, refilled from the group's queue as trials end, and the loop (`evaluation.engine_kernels`) runs
+the physics, sensing, path test, measures and the controller's own kernels for many control steps per call. A
+trial's result depends only on its setup, seeds, parameters and time limit, never on its batch: a slot is laid out
+from the trial's seed exactly as `ChainEnv.reset` lays it out, and draws its noise and the controller's numbers from
+its own streams. The physics is the engine's own contact model, not pymunk (docs/engine-validation.md), so results
+differ from the env engine's trial by trial and agree in distribution; they are stored under their own code version.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+import chainenv
+from chainenv.batch import BatchWorld, stream_state
+from evaluation import engine_kernels as ek
+from evaluation.measures import ExplorationGrid
+from evaluation.policies import REFERENCE_DEFAULTS
+from evaluation.setups import TIME_LIMIT, Setup
+from evaluation.trial import Sample, TrialResult, _sample_steps, code_version, default_policy_seed
+from policies import ChainController, schemas
+
+ENGINE_VERSION = 1
+"""Bumped whenever a change to the compiled engine changes what a trial gives (part of every stored key)."""
+ENGINES = ("env", "compiled")
+POLICY_STREAM = 0xC7B1  # the controller's stream, apart from the env's noise stream of the same seed
+BATCH_SIZE = 64
+STEPS_PER_CALL = 2000  # control steps per env per call into the compiled loop
+if (ek.TURN_LOW, ek.TURN_HIGH) != schemas.SEARCH_TURN_STEPS:
+    raise ImportError("evaluation.engine_kernels' turn lengths are out of step with policies.schemas")
+
+
+def engine_version(engine: str) -> str:
+    """The code version stored with a trial of `engine`: the env engine's is `code_version()`."""
+    check_engine(engine)
+    return code_version() if engine == "env" else f"{code_version()}/engine-compiled-{ENGINE_VERSION}"
+
+
+def check_engine(engine: str) -> None:
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}: expected one of {ENGINES}")
+
+
+@dataclass(frozen=True)
+class EngineTrial:
+    """One trial: the reference controller with (P(e->c), P(c->e)) on `setup` from env seed `seed`."""
+
+    setup: Setup
+    seed: int
+    p_explore_to_chain: float = REFERENCE_DEFAULTS["p_explore_to_chain"]
+    p_chain_to_explore: float = REFERENCE_DEFAULTS["p_chain_to_explore"]
+    policy_seed: int | None = None  # default: `default_policy_seed(seed)`, as `run_trial`
+    time_limit: float = TIME_LIMIT
+    sample_times: tuple[float, ...] = ()
+    config_overrides: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def resolved_policy_seed(self) -> int:
+        return default_policy_seed(self.seed) if self.policy_seed is None else int(self.policy_seed)
+
+
+def run_compiled(trials: Sequence[EngineTrial], batch_size: int = BATCH_SIZE,
+                 steps_per_call: int = STEPS_PER_CALL) -> list[TrialResult]:
+    """Run the trials in compiled batches; results in the order of `trials`. Bad input raises ValueError first."""
+    for name, value in (("batch_size", batch_size), ("steps_per_call", steps_per_call)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be a positive int, got {value!r}")
+    groups: dict[tuple[int, str], list[int]] = {}
+    for index, trial in enumerate(trials):
+        _check_trial(trial)
+        groups.setdefault((trial.setup.n_robots, json.dumps(trial.config_overrides, sort_keys=True)), []).append(index)
+    results: list[TrialResult | None] = [None] * len(trials)
+    for (n_robots, overrides), indices in groups.items():
+        config = chainenv.make_config(n_robots=n_robots, prey_distance=None, **json.loads(overrides))
+        runner = _BatchRunner(config, min(batch_size, len(indices)), steps_per_call)
+        for index, result in runner.run([(i, trials[i]) for i in indices]):
+            results[index] = result
+    return results  # type: ignore[return-value]
+
+
+def _check_trial(trial: EngineTrial) -> None:
+    """Refuse what the engine cannot run, naming it, before any trial starts."""
+    if not isinstance(trial, EngineTrial):
+        raise ValueError(f"trials must be EngineTrial values, got {type(trial).__name__}")
+    if not isinstance(trial.setup, Setup):
+        raise ValueError(f"trial setup must be a Setup, got {trial.setup!r}")
+    try:
+        chainenv.make_config(n_robots=trial.setup.n_robots, prey_distance=trial.setup.prey_distance,
+                             **trial.config_overrides)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"setup {trial.setup.label}: {error}") from None
+    if not (0 < trial.time_limit < math.inf):
+        raise ValueError(f"time_limit must be a positive finite number of seconds, got {trial.time_limit!r}")
+    stream_state(trial.seed, 0)  # a non-negative int seed
+    stream_state(trial.resolved_policy_seed, 0)
+    ChainController(trial.p_explore_to_chain, trial.p_chain_to_explore)  # probabilities in [0, 1]
+    _sample_steps(trial.sample_times, 0.12, trial.time_limit)  # instants inside the trial
+
+
+class _BatchRunner:
+    """One BatchWorld, the controller's and the measures' batch arrays, and the queue that refills its slots."""
+
+    def __init__(self, config: chainenv.ChainEnvConfig, size: int, steps_per_call: int) -> None:
+        self.config = config
+        self.steps_per_call = steps_per_call
+        self.world = BatchWorld(config, size)
+        n = config.n_robots
+        template = ChainController(layout=self.world.layout)
+        self._controllers: dict[tuple[float, float], np.ndarray] = {}
+        self.ctrl = (np.zeros((size, n), dtype=np.int64), np.zeros((size, n), dtype=np.int64),
+                     np.zeros((size, n), dtype=np.bool_), np.zeros((size, n)), np.zeros((size, n), dtype=np.int64),
+                     np.zeros((size, n)), np.zeros((size, len(template._kernel_constants))),
+                     np.zeros((size, 4), dtype=np.uint64), template._front_ir, template._ir_directions)
+        self.work = (np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n),
+                     np.zeros((n, 6), dtype=np.float32), np.zeros((n, 2)))
+        grid = ExplorationGrid(config)
+        self.grid_cells = grid.cells_per_side
+        self.geometry = np.array([grid.cell_size, config.half_size])
+        self.status = np.zeros(size, dtype=np.int64)
+        self.max_steps = np.zeros(size, dtype=np.int64)
+
+    def _constants(self, p_explore: float, p_chain: float) -> np.ndarray:
+        """The controller kernels' constants for a parameter pair, as `ChainController` builds them."""
+        key = (p_explore, p_chain)
+        if key not in self._controllers:
+            self._controllers[key] = ChainController(p_explore, p_chain, layout=self.world.layout)._kernel_constants
+        return self._controllers[key]
+
+    def run(self, queue: list[tuple[int, EngineTrial]]) -> list[tuple[int, TrialResult]]:
+        size = self.world.size
+        samples_width = max(len(_sample_steps(t.sample_times, self.config.control_dt, t.time_limit))
+                            for _, t in queue)
+        cells = self.grid_cells if samples_width else 1
+        self.meas = (np.zeros(size, dtype=np.bool_), np.zeros((size, cells, cells), dtype=np.bool_), self.geometry,
+                     np.full((size, max(samples_width, 1)), -1, dtype=np.int64), np.zeros(size, dtype=np.int64),
+                     np.zeros((size, max(samples_width, 1), len(ek.SAMPLE_FIELDS))))
+        slots: list[tuple[int, EngineTrial, dict[int, float]] | None] = [None] * size
+        wall = np.zeros(size)
+        pending = list(reversed(queue))
+        results = []
+        steps = self.world.field("steps")
+        while pending or any(s is not None for s in slots):
+            for b in range(size):
+                if slots[b] is None and pending:
+                    index, trial = pending.pop()
+                    slots[b] = (index, trial, self._start(b, trial))
+                    wall[b] = 0.0
+            before = steps.copy()
+            start = time.perf_counter()
+            w = self.world
+            ek.run(w.arrays, w.params, w.ir_offsets, w.high, w.obs, w.sense, w.physics, self.ctrl, self.meas,
+                   self.work, self.status, self.max_steps, self.steps_per_call)
+            done = steps - before
+            wall += (time.perf_counter() - start) * done / max(int(done.sum()), 1)
+            for b in range(size):
+                if slots[b] is not None and self.status[b] in (ek.SUCCEEDED, ek.TRUNCATED):
+                    index, trial, sample_steps = slots[b]
+                    results.append((index, self._result(b, trial, sample_steps, float(wall[b]))))
+                    self.status[b] = ek.EMPTY
+                    slots[b] = None
+        return results
+
+    def _start(self, b: int, trial: EngineTrial) -> dict[int, float]:
+        """Lay out slot b for `trial`, seed its streams, reset the controller and measures; returns its sample
+        steps (step -> instant)."""
+        dt = self.config.control_dt
+        self.world.reset_slot(b, trial.seed, trial.setup.prey_distance)
+        self.ctrl[6][b] = self._constants(trial.p_explore_to_chain, trial.p_chain_to_explore)
+        self.ctrl[7][b] = stream_state(trial.resolved_policy_seed, POLICY_STREAM)
+        sample_steps = _sample_steps(trial.sample_times, dt, trial.time_limit)
+        on, grid, _, steps, n_samples, _ = self.meas
+        on[b] = bool(sample_steps)
+        grid[b] = False
+        steps[b] = -1
+        steps[b, :len(sample_steps)] = sorted(sample_steps)
+        n_samples[b] = 0
+        self.max_steps[b] = math.ceil(trial.time_limit / dt - 1e-9)
+        self.status[b] = ek.RUNNING
+        w = self.world
+        ek.begin(w.arrays, b, w.params, w.ir_offsets, w.high, w.obs, w.sense, self.ctrl, self.meas)
+        return sample_steps
+
+    def _result(self, b: int, trial: EngineTrial, sample_steps: dict[int, float], wall_time: float) -> TrialResult:
+        f = self.world.field
+        success = bool(self.status[b] == ek.SUCCEEDED)
+        steps = int(f("steps")[b])
+        first = float(f("first_path_time")[b])
+        rows = self.meas[5][b, :self.meas[4][b]]
+        instants = [sample_steps[s] for s in sorted(sample_steps)]
+        samples = tuple(Sample(time=instant, exploration=float(r[0]), chain_robots=int(r[1]), chain_reach=float(r[2]),
+                               n_chains=int(r[3]), behaviours=tuple(int(x) for x in r[4:8]))
+                        for instant, r in zip(instants, rows))
+        return TrialResult(setup=trial.setup, seed=trial.seed, policy_seed=trial.resolved_policy_seed,
+                           time_limit=float(trial.time_limit), success=success,
+                           completion_time=float(f("completion_time")[b]) if success else None,
+                           first_path_time=None if math.isnan(first) else first,
+                           path_robots=tuple(int(r) for r in f("path")[b, :f("path_length")[b]]) if success else None,
+                           steps=steps, sim_time=round(steps * self.config.control_dt, 9), samples=samples,
+                           wall_time=wall_time)

@@ -1,0 +1,175 @@
+"""The compiled trial loop: B envs of `chainenv.batch` driven by the reference controller's own kernels.
+
+Each call advances every running env by up to `n_steps` control steps: the controller's step
+(`policies.controller_kernels.transition` and `act`, the very functions `ChainController` calls, with draws from
+the env's policy stream), the physics, the path test and success bookkeeping, the measures at the requested steps,
+then the next observation. An env that succeeds or reaches its time limit stops; the driver (`evaluation.engine`)
+collects it and lays out the next trial in its slot.
+
+numba's disk cache does not notice when a function this loop calls changes in another module, so the loop's
+functions are built as closures over a digest of those modules' sources (`DEPENDENCY_DIGEST`,
+`batch_kernels.source_digest`): any change to the controller's, the sensors' or the batch physics' kernels compiles
+them afresh.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from chainenv import batch_kernels as bk
+from chainenv import kernels
+from policies import controller_kernels as ck
+
+_jit = numba.njit(cache=True, nogil=True)
+
+EMPTY, RUNNING, SUCCEEDED, TRUNCATED = 0, 1, 2, 3  # slot status
+SAMPLE_FIELDS = ("exploration", "chain_robots", "chain_reach", "n_chains", "n_search", "n_explore", "n_chain",
+                 "n_finished")
+SEARCH = ck.SEARCH
+N_LEDS, N_COLOURS, BLOB_FIELDS = ck.N_LEDS, ck.N_COLOURS, ck.BLOB_FIELDS
+TURN_LOW, TURN_HIGH = 3, 15  # schemas.SEARCH_TURN_STEPS, restated for the cache (checked in evaluation.engine)
+DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, ck)
+
+
+def _build(digest: int) -> tuple:  # the dispatchers begin, run
+    @_jit
+    def _mark_explored(w: tuple, b: int, grid: np.ndarray, cell_size: float, half_size: float) -> None:
+        """`measures.ExplorationGrid.update`: cells whose centre lies within the red range of a lit robot."""
+        _ = digest
+        pos, leds, ranges = w[0][b], w[8][b], w[5][b]
+        m = grid.shape[0]
+        for i in range(pos.shape[0]):
+            if leds[i] == 0:
+                continue
+            radius = ranges[i, 0]
+            reach = int(np.ceil(radius / cell_size)) + 1
+            hx = int(np.floor((pos[i, 0] + half_size) / cell_size))
+            hy = int(np.floor((pos[i, 1] + half_size) / cell_size))
+            for ix in range(max(0, hx - reach), min(m, hx + reach + 1)):
+                dx = (-half_size + (ix + 0.5) * cell_size) - pos[i, 0]
+                for iy in range(max(0, hy - reach), min(m, hy + reach + 1)):
+                    dy = (-half_size + (iy + 0.5) * cell_size) - pos[i, 1]
+                    if dx * dx + dy * dy <= radius * radius:
+                        grid[ix, iy] = True
+
+    @_jit
+    def _measure(w: tuple, b: int, ctrl: tuple, meas: tuple) -> None:
+        """Mark the explored cells and, at a requested step, record a sample (`SAMPLE_FIELDS`)."""
+        _ = digest
+        on, grid, geometry, sample_steps, n_samples, samples = meas
+        if not on[b]:
+            return
+        _mark_explored(w, b, grid[b], geometry[0], geometry[1])
+        k = n_samples[b]
+        if k >= sample_steps.shape[1] or sample_steps[b, k] != w[14][b]:
+            return
+        explored = 0
+        for ix in range(grid.shape[1]):
+            for iy in range(grid.shape[2]):
+                explored += grid[b, ix, iy]
+        robots, reach, n_chains = bk.chain_measures(w, b)
+        samples[b, k, 0] = explored / (grid.shape[1] * grid.shape[2])
+        samples[b, k, 1] = robots
+        samples[b, k, 2] = reach
+        samples[b, k, 3] = n_chains
+        behaviour = ctrl[0][b]
+        for kind in range(4):
+            samples[b, k, 4 + kind] = 0
+        for i in range(behaviour.shape[0]):
+            samples[b, k, 4 + behaviour[i]] += 1
+        n_samples[b] = k + 1
+
+    @_jit
+    def begin(w: tuple, b: int, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray,
+              sense: tuple, ctrl: tuple, meas: tuple) -> None:
+        """Start the trial laid out in slot b: the path test and measures at time 0, the first observation, and the
+        controller's memory as `ChainController.reset` leaves it (circle signs from the policy stream)."""
+        _ = digest
+        behaviour, follow, homeward, circle_sign, turn_steps, turn_sign, rng = (ctrl[0][b], ctrl[1][b], ctrl[2][b],
+                                                                                ctrl[3][b], ctrl[4][b], ctrl[5][b],
+                                                                                ctrl[7][b])
+        for i in range(behaviour.shape[0]):
+            behaviour[i] = SEARCH
+            follow[i] = 0
+            homeward[i] = False
+            circle_sign[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
+            turn_steps[i] = 0
+            turn_sign[i] = 1.0
+        bk.track_path(w, b, params)
+        _measure(w, b, ctrl, meas)
+        bk.observe(w, b, params, ir_offsets, high, obs[b], sense)
+
+    @_jit
+    def controller_transition(o: np.ndarray, b: int, ctrl: tuple, join: np.ndarray, leave: np.ndarray) -> bool:
+        """`ChainController`'s transitions (its kernel `transition`) for slot b's robots, observations o (n, size),
+        with the given draws; returns whether any robot now searches."""
+        _ = digest
+        ir_count = ctrl[9].shape[0]
+        k = (o.shape[1] - ir_count - N_LEDS) // (N_COLOURS * BLOB_FIELDS)
+        return ck.transition(o, ir_count, k, ctrl[0][b], ctrl[1][b], ctrl[2][b], join, leave, ctrl[6][b])
+
+    @_jit
+    def controller_act(o: np.ndarray, b: int, ctrl: tuple, starts: np.ndarray, signs: np.ndarray,
+                       actions: np.ndarray, wheels: np.ndarray, leds: np.ndarray) -> None:
+        """`ChainController`'s motion and LEDs (its kernel `act`) for slot b, then the env's split of the actions
+        into wheels (n, 2) and LEDs (n,)."""
+        _ = digest
+        ir_count = ctrl[9].shape[0]
+        k = (o.shape[1] - ir_count - N_LEDS) // (N_COLOURS * BLOB_FIELDS)
+        ck.act(o, ir_count, k, ctrl[0][b], ctrl[1][b], ctrl[3][b], ctrl[4][b], ctrl[5][b], starts, signs, ctrl[8],
+               ctrl[9], ctrl[6][b], actions)
+        bk.split_actions(actions, wheels, leds)
+
+    @_jit
+    def _control_step(w: tuple, b: int, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray,
+                      obs: np.ndarray, sense: tuple, phys: tuple, ctrl: tuple, meas: tuple, work: tuple,
+                      max_steps: np.ndarray) -> int:
+        """One control step of slot b with the reference controller; returns the slot's status after it.
+
+        The draws come from the slot's policy stream in `ChainController`'s order: join and leave draws (n each),
+        then, if anybody searches, turn lengths in [TURN_LOW, TURN_HIGH) and turn signs (n each)."""
+        _ = digest
+        join, leave, starts, signs, actions, wheels = work
+        rng = ctrl[7][b]
+        o = obs[b]
+        n = o.shape[0]
+        for i in range(n):
+            join[i] = bk.uniform(rng)
+        for i in range(n):
+            leave[i] = bk.uniform(rng)
+        if controller_transition(o, b, ctrl, join, leave):
+            for i in range(n):
+                starts[i] = TURN_LOW + int(bk.uniform(rng) * (TURN_HIGH - TURN_LOW))
+            for i in range(n):
+                signs[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
+        controller_act(o, b, ctrl, starts, signs, actions, wheels, w[8][b])
+        bk.physics_step(w, b, wheels, params, phys[0], phys[1], phys[2], phys[3])
+        succeeded = bk.track_path(w, b, params)
+        _measure(w, b, ctrl, meas)
+        if succeeded:
+            return SUCCEEDED
+        if w[14][b] >= max_steps[b]:
+            return TRUNCATED
+        bk.observe(w, b, params, ir_offsets, high, o, sense)
+        return RUNNING
+
+    @_jit
+    def run(w: tuple, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray, sense: tuple,
+            phys: tuple, ctrl: tuple, meas: tuple, work: tuple, status: np.ndarray, max_steps: np.ndarray,
+            n_steps: int) -> int:
+        """Advance every running slot by up to n_steps control steps; returns the env-steps done."""
+        done = 0 * digest  # keys the cache on the callees' sources (see the module docstring)
+        for b in range(status.shape[0]):
+            for _ in range(n_steps):
+                if status[b] != RUNNING:
+                    break
+                status[b] = _control_step(w, b, params, ir_offsets, high, obs, sense, phys, ctrl, meas, work,
+                                          max_steps)
+                done += 1
+        return done
+
+    return begin, run, controller_transition, controller_act
+
+
+begin, run, controller_transition, controller_act = _build(DEPENDENCY_DIGEST)

@@ -1,0 +1,131 @@
+"""The compiled trial engine (`evaluation.engine`): its controller step is `ChainController`'s, a trial's result
+depends on nothing but the trial, and bad input is refused by name."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import chainenv
+from chainenv import kernels
+from evaluation import engine_kernels as ek
+from evaluation.engine import EngineTrial, _BatchRunner, run_compiled
+from evaluation.setups import Setup
+from policies import ChainController, schemas
+
+MEMORY = ("behaviour", "follow", "homeward", "circle_sign", "turn_steps", "turn_sign")
+
+
+def comparable(result):
+    """A TrialResult without its wall time (the one field that differs between reruns)."""
+    return dataclasses.replace(result, wall_time=0.0)
+
+
+@pytest.mark.parametrize("fields, seed, p", [(dict(n_robots=10, prey_distance=0.6), 0, (0.5, 0.01)),
+                                             (dict(n_robots=20, prey_distance=1.2), 1, (0.125, 0.004)),
+                                             (dict(n_robots=8, prey_distance=None, ir_count=8,
+                                                   blobs_per_colour=2), 2, (1.0, 0.5))])
+def test_the_engines_controller_step_is_chaincontrollers(fields, seed, p):
+    """Given the same observations and draws, the engine's controller step (its constants, memory layout, kernel
+    calls and action split) gives ChainController's actions, memory, wheels and LEDs at every step of an episode."""
+    env = chainenv.parallel_env(**fields)
+    observations, _ = env.reset(seed=seed)
+    n = env.config.n_robots
+    reference = ChainController(*p, layout=env.layout)
+    reference.reset(env.possible_agents, seed)
+    draws = np.random.default_rng(seed)  # the reference's stream, replayed
+    runner = _BatchRunner(env.config.replace(prey_distance=None), 2, 1)
+    ctrl = runner.ctrl
+    b = 1
+    ctrl[6][b] = runner._constants(*p)
+    ctrl[3][b] = draws.choice([-1.0, 1.0], size=n)  # ChainController.reset's circle signs
+    ctrl[5][b] = 1.0
+    actions = np.zeros((n, 6), dtype=np.float32)
+    wheels, leds = np.zeros((n, 2)), np.zeros(n, dtype=np.int64)
+    behaviours = set()
+    for _ in range(800):
+        obs = np.stack([observations[a] for a in env.possible_agents])
+        expected = reference.act(observations)
+        join, leave = draws.random(n), draws.random(n)
+        starts, signs = np.zeros(n, dtype=np.int64), np.zeros(n)
+        if ek.controller_transition(obs, b, ctrl, join, leave):
+            starts, signs = schemas.search_turn_draws(draws, n)
+        ek.controller_act(obs, b, ctrl, starts, signs, actions, wheels, leds)
+        np.testing.assert_array_equal(actions, np.stack([expected[a] for a in env.possible_agents]))
+        for index, name in enumerate(MEMORY):
+            np.testing.assert_array_equal(ctrl[index][b], getattr(reference, name), err_msg=name)
+        env_wheels, env_leds = np.zeros((n, 2)), np.zeros(n, dtype=np.int64)
+        kernels.split_actions(actions.astype(np.float64), env_wheels, env_leds)
+        np.testing.assert_array_equal(wheels, env_wheels)
+        np.testing.assert_array_equal(leds, env_leds)
+        behaviours.update(reference.behaviour.tolist())
+        observations, *_ = env.step(expected)
+        if not env.agents:
+            break
+    assert behaviours >= {0, 1, 2}
+
+
+TRIALS = [EngineTrial(Setup(5, 0.6), 3, 1.0, 0.5, time_limit=90.0, sample_times=(0.0, 30.0, 90.0)),
+          EngineTrial(Setup(5, None), 4, 0.25, 2.0**-6, time_limit=60.0, sample_times=(0.0, 60.0)),
+          EngineTrial(Setup(10, 1.8), 5, time_limit=60.0)]
+
+
+def test_a_trials_result_does_not_depend_on_its_batch():
+    """Alone, in a batch of 64 among other trials, in any order, with refills: the same result."""
+    alone = [comparable(run_compiled([t])[0]) for t in TRIALS]
+    fillers = [EngineTrial(Setup(n, d), seed, time_limit=60.0) for n, d in ((5, 0.6), (10, 1.2), (10, None))
+               for seed in range(20)]
+    batch = TRIALS + fillers + [TRIALS[0]]
+    in_batch = [comparable(r) for r in run_compiled(batch, batch_size=64)]
+    assert in_batch[:3] == alone and in_batch[-1] == alone[0]
+    order = np.random.default_rng(0).permutation(len(batch))
+    shuffled = run_compiled([batch[i] for i in order], batch_size=7)
+    assert [comparable(r) for r in shuffled] == [in_batch[i] for i in order]
+
+
+def test_same_seeds_same_results():
+    assert [comparable(r) for r in run_compiled(TRIALS)] == [comparable(r) for r in run_compiled(TRIALS)]
+
+
+def test_results_are_recorded_as_run_trial_records_them():
+    first, no_prey, limit = run_compiled(TRIALS)
+    assert [s.time for s in first.samples] == [0.0, 30.0, 90.0][:len(first.samples)]
+    assert first.samples[0].exploration == 0.0 and first.samples[0].behaviours == (5, 0, 0, 0)
+    for result in (first, no_prey):
+        assert all(sum(s.behaviours) == result.setup.n_robots for s in result.samples)
+        assert [s.exploration for s in result.samples] == sorted(s.exploration for s in result.samples)
+    assert no_prey.success is False and no_prey.steps == 500 and no_prey.sim_time == 60.0
+    assert len(no_prey.samples) == 2 and no_prey.samples[1].exploration > 0
+    assert limit.samples == () and limit.policy_seed == TRIALS[2].resolved_policy_seed
+    if first.success:
+        assert first.completion_time is not None and first.path_robots
+        assert first.first_path_time <= first.completion_time
+        assert abs(first.sim_time - first.completion_time - 100.0) < 0.13
+
+
+def test_the_reference_controller_finds_short_paths():
+    results = run_compiled([EngineTrial(Setup(10, 0.6), seed, 1.0, 0.5, time_limit=600.0) for seed in range(6)])
+    assert sum(r.success for r in results) >= 4
+
+
+@pytest.mark.parametrize("trial, match", [
+    (EngineTrial(Setup(10_000, 1.8), 0), "setup 10000x1.8"),
+    (EngineTrial(Setup(10, 9.0), 0), "prey_distance"),
+    (EngineTrial(Setup(10, 1.8), -1), "seed"),
+    (EngineTrial(Setup(10, 1.8), 0, 1.5), "p_explore_to_chain"),
+    (EngineTrial(Setup(10, 1.8), 0, time_limit=float("nan")), "time_limit"),
+    (EngineTrial(Setup(10, 1.8), 0, time_limit=10.0, sample_times=(20.0,)), "sample time"),
+    (EngineTrial(Setup(10, 1.8), 0, config_overrides={"n_robot": 3}), "n_robot"),
+])
+def test_bad_trials_are_refused_by_name_before_any_runs(trial, match):
+    with pytest.raises(ValueError, match=match):
+        run_compiled([TRIALS[2], trial])
+
+
+def test_bad_batch_arguments_are_refused_by_name():
+    with pytest.raises(ValueError, match="batch_size"):
+        run_compiled(TRIALS, batch_size=0)
+    with pytest.raises(ValueError, match="steps_per_call"):
+        run_compiled(TRIALS, steps_per_call=1.5)
