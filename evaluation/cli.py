@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from evaluation.engine import ENGINES
 from evaluation.policies import PolicySpec, PolicyUnavailable
 from evaluation.presets import PRESETS
 from evaluation.setups import Setup, parse_setup
@@ -89,6 +90,9 @@ def _runner_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                    help="run cells as Ray tasks: a local Ray, or the cluster at ADDRESS (e.g. auto, ray://host:10001)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--engine", choices=ENGINES, default="env",
+                   help="env: the PettingZoo env (pymunk), any policy; compiled: the batched compiled engine, "
+                        "reference policy only, about 10x faster (its own trial keys; README, Evaluation)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -143,7 +147,8 @@ def _sweep(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         seeds = args.seeds or range(args.trials)
         cells = make_cells(args.policies, args.setups, seeds, args.time_limit or 10_000.0)
     with Store(args.db) as store:
-        counts = run_sweep(cells, store, args.workers, _backend(args), progress=not args.no_progress)
+        counts = run_sweep(cells, store, args.workers, _backend(args), progress=not args.no_progress,
+                           engine=args.engine)
     print(f"{len(cells)} cells: {counts['skipped']} already stored, {counts['ok']} run "
           f"({counts['successes']} successes), {counts['failed']} failed -> {args.db}")
 
@@ -165,7 +170,8 @@ def main(argv: list[str] | None = None) -> int:
             from evaluation.compare import run_compare
 
             for path in run_compare(args.policies, args.setups, args.seeds, args.out, args.time_limit, args.db,
-                                    args.workers, _backend(args), progress=not args.no_progress):
+                                    args.workers, _backend(args), progress=not args.no_progress,
+                                    engine=args.engine):
                 print(path)
         else:
             _export(parser, args)

@@ -21,27 +21,27 @@ from evaluation.setups import Setup  # noqa: E402
 from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
 from evaluation.store import Store  # noqa: E402
 from evaluation.sweep import Backend, Cell, make_cells, run_sweep  # noqa: E402
-from evaluation.trial import code_version  # noqa: E402
+from evaluation.engine import engine_version  # noqa: E402
 
 
 def run_compare(policies: list[PolicySpec], setups: list[Setup], seeds: list[int], out: str | Path,
                 time_limit: float, db: str | Path | None = None, workers: int | None = None,
-                backend: Backend | None = None, progress: bool = True) -> list[Path]:
-    """Run every policy on every setup and seed (resuming from `db`), then write compare.md and compare.png/svg."""
+                backend: Backend | None = None, progress: bool = True, engine: str = "env") -> list[Path]:
+    """Run every policy on every setup and seed (resuming from `db`), then write compare.md and compare.png/svg.
+    engine: 'env' (the PettingZoo env, pymunk) or 'compiled' (the batched engine, reference policy only)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cells = make_cells(policies, setups, seeds, time_limit)
     with Store(db or out / "compare.db") as store:
-        run_sweep(cells, store, workers=workers, backend=backend, progress=progress)
+        run_sweep(cells, store, workers=workers, backend=backend, progress=progress, engine=engine)
         by_key = {row["key"]: row for row in store.trials()}
-    table = _summarise(cells, by_key)
+    table = _summarise(cells, by_key, engine_version(engine))
     (out / "compare.md").write_text(_markdown(table, time_limit))
     return _plot(table, out) + [out / "compare.md"]
 
 
-def _summarise(cells: list[Cell], by_key: dict[str, dict]) -> dict[tuple[str, str], dict]:
+def _summarise(cells: list[Cell], by_key: dict[str, dict], version: str) -> dict[tuple[str, str], dict]:
     """(policy label, setup label) -> n, successes, failed cells, rate CI, median and its CI."""
-    version = code_version()
     table: dict[tuple[str, str], dict] = {}
     for cell in cells:
         entry = table.setdefault((cell.policy.label, cell.setup.label), {"n": 0, "successes": 0, "failed": 0,

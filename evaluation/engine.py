@@ -17,7 +17,7 @@ import json
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -30,9 +30,14 @@ from evaluation.setups import TIME_LIMIT, Setup
 from evaluation.trial import Sample, TrialResult, _sample_steps, code_version, default_policy_seed
 from policies import ChainController, schemas
 
+if TYPE_CHECKING:
+    from evaluation.sweep import Cell
+
 ENGINE_VERSION = 1
 """Bumped whenever a change to the compiled engine changes what a trial gives (part of every stored key)."""
 ENGINES = ("env", "compiled")
+COMPILED_POLICY = "reference"  # the one policy the compiled engine runs
+PARAMETERS = ("p_explore_to_chain", "p_chain_to_explore")
 POLICY_STREAM = 0xC7B1  # the controller's stream, apart from the env's noise stream of the same seed
 BATCH_SIZE = 64
 STEPS_PER_CALL = 2000  # control steps per env per call into the compiled loop
@@ -67,6 +72,17 @@ class EngineTrial:
     @property
     def resolved_policy_seed(self) -> int:
         return default_policy_seed(self.seed) if self.policy_seed is None else int(self.policy_seed)
+
+
+def trial_of(cell: Cell) -> EngineTrial:
+    """The engine trial of a sweep cell of the reference policy."""
+    params = cell.policy.params
+    if cell.policy.name != COMPILED_POLICY or set(params) - set(PARAMETERS):
+        raise ValueError(f"engine 'compiled' runs only the {COMPILED_POLICY!r} policy with parameters "
+                         f"{PARAMETERS}, not {cell.policy.label}")
+    return EngineTrial(cell.setup, cell.seed, *(params.get(name, REFERENCE_DEFAULTS[name]) for name in PARAMETERS),
+                       policy_seed=cell.policy_seed, time_limit=cell.time_limit, sample_times=cell.sample_times,
+                       config_overrides=cell.config_overrides)
 
 
 def run_compiled(trials: Sequence[EngineTrial], batch_size: int = BATCH_SIZE,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from evaluation.sweep import Cell, Outcome, SweepError, code_version, execute_cell
+from evaluation.sweep import Batch, Cell, Outcome, SweepError, code_version, execute_unit
 
 TASK_RETRIES = 3
 
@@ -28,12 +28,12 @@ class RayBackend:
             ray.init(address=address, num_cpus=workers if address is None else None, include_dashboard=False,
                      log_to_driver=False)
         self.capacity = 2 * max(1, int(ray.cluster_resources().get("CPU", 1)))
-        self._task = ray.remote(num_cpus=1, max_retries=TASK_RETRIES)(execute_cell)
+        self._task = ray.remote(num_cpus=1, max_retries=TASK_RETRIES)(execute_unit)
 
-    def submit(self, cell: Cell) -> Any:
-        return self._task.remote(cell)
+    def submit(self, unit: Cell | Batch) -> Any:
+        return self._task.remote(unit)
 
-    def wait(self, handles: list[Any]) -> list[tuple[Any, Outcome]]:
+    def wait(self, handles: list[Any]) -> list[tuple[Any, Outcome | list[Outcome]]]:
         ready, _ = self._ray.wait(handles, num_returns=1)
         rest = [h for h in handles if h not in ready]
         more = self._ray.wait(rest, num_returns=len(rest), timeout=0)[0] if rest else []

@@ -90,12 +90,42 @@ def execute_cell(cell: Cell) -> Outcome:
                        code_version())
 
 
+@dataclass(frozen=True)
+class Batch:
+    """Cells of the reference controller run together by the compiled engine (`--engine compiled`)."""
+
+    cells: tuple[Cell, ...]
+
+
+ENGINE_BATCH = 32
+"""Cells per Batch: enough to keep the compiled loop busy, few enough that an interrupted sweep loses little."""
+
+
+def execute_batch(batch: Batch) -> list[Outcome]:
+    """Run a batch's cells in the compiled engine; an exception becomes an error outcome for each of them."""
+    from evaluation.engine import engine_version, run_compiled, trial_of
+
+    start = time.perf_counter()
+    version = engine_version("compiled")
+    try:
+        results = run_compiled([trial_of(cell) for cell in batch.cells])
+    except Exception as error:  # noqa: BLE001 - failed cells are data, the sweep goes on
+        text = "".join(traceback.format_exception_only(error)).strip()
+        return [Outcome(None, text, time.perf_counter() - start, version)] * len(batch.cells)
+    return [Outcome(r, None, r.wall_time, version) for r in results]
+
+
+def execute_unit(unit: Cell | Batch) -> Outcome | list[Outcome]:
+    """What a backend runs: a cell on the env engine, or a batch on the compiled engine."""
+    return execute_batch(unit) if isinstance(unit, Batch) else execute_cell(unit)
+
+
 class Backend(Protocol):
     capacity: int
 
-    def submit(self, cell: Cell) -> Any: ...
+    def submit(self, unit: Cell | Batch) -> Any: ...
 
-    def wait(self, handles: list[Any]) -> list[tuple[Any, Outcome]]: ...
+    def wait(self, handles: list[Any]) -> list[tuple[Any, Outcome | list[Outcome]]]: ...
 
     def close(self) -> None: ...
 
@@ -108,13 +138,13 @@ class SerialBackend:
     def __init__(self) -> None:
         self._cells: dict[int, Cell] = {}
 
-    def submit(self, cell: Cell) -> int:
+    def submit(self, unit: Cell | Batch) -> int:
         handle = len(self._cells)
-        self._cells[handle] = cell
+        self._cells[handle] = unit
         return handle
 
-    def wait(self, handles: list[int]) -> list[tuple[int, Outcome]]:
-        return [(handles[0], execute_cell(self._cells.pop(handles[0])))]
+    def wait(self, handles: list[int]) -> list[tuple[int, Outcome | list[Outcome]]]:
+        return [(handles[0], execute_unit(self._cells.pop(handles[0])))]
 
     def close(self) -> None:
         self._cells.clear()
@@ -141,16 +171,16 @@ class PoolBackend:
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = self._new_pool()
 
-    def submit(self, cell: Cell) -> Future:
+    def submit(self, unit: Cell | Batch) -> Future:
         try:
-            future = self._pool.submit(execute_cell, cell)
+            future = self._pool.submit(execute_unit, unit)
         except BrokenProcessPool:  # a worker died since the last wait
             self._replace_pool()
-            future = self._pool.submit(execute_cell, cell)
+            future = self._pool.submit(execute_unit, unit)
         self._pool_of[future] = self._pool
         return future
 
-    def wait(self, handles: list[Future]) -> list[tuple[Future, Outcome]]:
+    def wait(self, handles: list[Future]) -> list[tuple[Future, Outcome | list[Outcome]]]:
         done, _ = wait(handles, return_when=FIRST_COMPLETED)
         outcomes = []
         current_pool_broken = False
@@ -174,10 +204,17 @@ class PoolBackend:
 
 
 def run_sweep(cells: list[Cell], store: Store, workers: int | None = None, backend: Backend | None = None,
-              progress: bool = True, version: str | None = None) -> dict[str, int]:
-    """Run the cells not yet stored under `version` (default `code_version()`); returns counts of 'skipped',
-    'ok', 'failed' and 'successes' of this run. Default workers: one per core; 1 runs in this process."""
-    version = version or code_version()
+              progress: bool = True, version: str | None = None, engine: str = "env") -> dict[str, int]:
+    """Run the cells not yet stored under `version` (default: the engine's code version, `engine_version`);
+    returns counts of 'skipped', 'ok', 'failed' and 'successes' of this run. Default workers: one per core; 1 runs
+    in this process. engine 'compiled' runs the cells in batches of the compiled engine (reference policy only)."""
+    from evaluation.engine import check_engine, engine_version
+
+    check_engine(engine)
+    expected = engine_version(engine)
+    version = version or expected
+    if engine == "compiled":
+        check_compiled_policies(c.policy for c in cells)
     check_policies(c.policy for c in cells)
     check_setups(cells)
     store.check_code_version(version)
@@ -196,38 +233,52 @@ def run_sweep(cells: list[Cell], store: Store, workers: int | None = None, backe
     bar = tqdm(total=counts["skipped"] + len(pending), initial=counts["skipped"], unit="trial",
                disable=not progress, dynamic_ncols=True)
     try:
-        _drive(backend, deque((c, 1) for c in pending.values()), store, version, counts, bar)
+        cells = list(pending.values())
+        units = cells if engine == "env" else [Batch(tuple(cells[i:i + ENGINE_BATCH]))
+                                               for i in range(0, len(cells), ENGINE_BATCH)]
+        _drive(backend, deque((u, 1) for u in units), store, version, expected, counts, bar)
     finally:
         backend.close()
         bar.close()
     return counts
 
 
-def _drive(backend: Backend, queue: deque, store: Store, version: str, counts: dict[str, int], bar: tqdm) -> None:
-    """Keep the backend busy, store each outcome as it arrives, retry cells whose worker died."""
-    in_flight: dict[Any, tuple[Cell, int]] = {}
+def _drive(backend: Backend, queue: deque, store: Store, version: str, expected: str, counts: dict[str, int],
+           bar: tqdm) -> None:
+    """Keep the backend busy, store each outcome as it arrives, retry units whose worker died. A unit is a cell
+    (one outcome) or a batch (one outcome per cell, or one for all when its worker died)."""
+    in_flight: dict[Any, tuple[Cell | Batch, int]] = {}
     while queue or in_flight:
         while queue and len(in_flight) < backend.capacity:
-            cell, attempt = queue.popleft()
-            in_flight[backend.submit(cell)] = (cell, attempt)
-        for handle, outcome in backend.wait(list(in_flight)):
-            cell, attempt = in_flight.pop(handle)
-            if outcome.lost and attempt < MAX_ATTEMPTS:
-                queue.append((cell, attempt + 1))
+            unit, attempt = queue.popleft()
+            in_flight[backend.submit(unit)] = (unit, attempt)
+        for handle, outcomes in backend.wait(list(in_flight)):
+            unit, attempt = in_flight.pop(handle)
+            cells = unit.cells if isinstance(unit, Batch) else (unit,)
+            outcomes = outcomes if isinstance(outcomes, list) else [outcomes] * len(cells)
+            if outcomes[0].lost and attempt < MAX_ATTEMPTS:
+                queue.append((unit, attempt + 1))
                 continue
-            key = cell.key(version)
-            error = outcome.error
-            if outcome.result is not None and outcome.code_version != code_version():
-                error = f"worker runs code version {outcome.code_version}, this sweep {code_version()}"
-            if error is None:
-                store.add_result(key, outcome.result)
-                counts["ok"] += 1
-                counts["successes"] += int(outcome.result.success)
-            else:
-                store.add_failure(key, error, outcome.wall_time)
-                counts["failed"] += 1
-            bar.update(1)
-            bar.set_postfix(successes=f"{counts['successes']}/{counts['ok']}", failed=counts["failed"])
+            for cell, outcome in zip(cells, outcomes):
+                _store(cell, outcome, store, version, expected, counts, bar)
+
+
+def _store(cell: Cell, outcome: Outcome, store: Store, version: str, expected: str, counts: dict[str, int],
+           bar: tqdm) -> None:
+    """Store one cell's outcome under `version`: its result, or a failure (also when the worker's code differs)."""
+    key = cell.key(version)
+    error = outcome.error
+    if outcome.result is not None and outcome.code_version != expected:
+        error = f"worker runs code version {outcome.code_version}, this sweep {expected}"
+    if error is None:
+        store.add_result(key, outcome.result)
+        counts["ok"] += 1
+        counts["successes"] += int(outcome.result.success)
+    else:
+        store.add_failure(key, error, outcome.wall_time)
+        counts["failed"] += 1
+    bar.update(1)
+    bar.set_postfix(successes=f"{counts['successes']}/{counts['ok']}", failed=counts["failed"])
 
 
 def check_setups(cells: Iterable[Cell]) -> None:
@@ -246,6 +297,17 @@ def check_setups(cells: Iterable[Cell]) -> None:
                                  **cell.config_overrides)
         except ValueError as error:
             raise SweepError(f"setup {cell.setup.label}: {error}") from error
+
+
+def check_compiled_policies(specs: Iterable[PolicySpec]) -> None:
+    """The compiled engine runs the reference controller only: refuse any other policy by name."""
+    from evaluation.engine import COMPILED_POLICY, PARAMETERS
+
+    others = sorted({spec.label for spec in specs
+                     if spec.name != COMPILED_POLICY or set(spec.params) - set(PARAMETERS)})
+    if others:
+        raise SweepError(f"engine 'compiled' runs only the {COMPILED_POLICY!r} policy with parameters "
+                         f"{', '.join(PARAMETERS)}, not {', '.join(others)}; use --engine env for it")
 
 
 def check_policies(specs: Iterable[PolicySpec]) -> None:
