@@ -6,7 +6,7 @@ import platform
 import sys
 import time
 
-SECTIONS = ("throughput", "peers", "parts", "ablation", "trials", "memory", "training")
+SECTIONS = ("throughput", "peers", "parts", "ablation", "trials", "memory", "training", "engine")
 
 
 def main(argv: list[str]) -> None:

@@ -5,12 +5,13 @@ Chipmunk integrates it (position with the old velocity plus the bias velocity, t
 1, no gravity), and its own frictionless, inelastic contact model in Chipmunk's form: circles against circles (robots,
 the static nest and prey) and the four walls' inner faces, contacts found after the position update, a bias velocity
 of `bias_coef` x (penetration - slop) / dt, accumulated normal impulses warm-started from the previous sub-step and
-`iterations` Gauss-Seidel passes. Without contacts this is pymunk's motion to rounding (tests/test_batch.py); with
-them it is the same model, not the same bits (docs/engine-validation.md).
+up to `iterations` Gauss-Seidel passes (fewer once no impulse changes by `solver_tolerance` in a pass). Without
+contacts this is pymunk's motion to rounding (tests/test_batch.py); with them it is the same model, not the same bits
+(docs/engine-validation.md).
 
 Sensing and the path test reuse `chainenv.kernels` (IR, blob selection, assembly, chain search). Noise comes from a
-per-env xoshiro256** stream (`next_u64`), drawn only where a reading uses it, so an env's results depend on its own
-seeds alone. arctan2 is evaluated here (libm), so observations are not bit-identical to the env's (SVML) ones.
+per-env xoshiro256** stream (`next_u64`, normals in pairs by the polar method), drawn only where a reading uses it,
+so an env's results depend on its own seeds alone. arctan2 is evaluated here (libm), so observations are not bit-identical to the env's (SVML) ones.
 
 The batch arrays come as one tuple (`World` in `chainenv.batch` builds it; `WORLD_FIELDS` names its entries) and one
 float64 parameter array (`PARAM_NAMES`).
@@ -28,7 +29,8 @@ import numpy as np
 
 from chainenv import kernels
 
-_jit = numba.njit(cache=True, nogil=True)
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # no zero-division checks: every divisor is
+# positive (dt, masses, wheel base) or tested first (distances)
 
 
 def source_digest(*modules: ModuleType) -> int:
@@ -45,12 +47,12 @@ def source_digest(*modules: ModuleType) -> int:
 
 PARAM_NAMES = ("mass", "moment", "physics_dt", "substeps", "control_dt", "robot_radius", "nest_radius", "prey_radius",
                "half_size", "max_speed", "wheel_base", "ir_range", "ir_noise", "bearing_noise", "distance_noise",
-               "precise", "coarse_bin", "slop", "bias_coef", "iterations", "path_prey_gap", "hold_time",
-               "success_tolerance")
+               "precise", "coarse_bin", "slop", "bias_coef", "iterations", "solver_tolerance", "path_prey_gap",
+               "hold_time", "success_tolerance")
 (MASS, MOMENT, PHYSICS_DT, SUBSTEPS, CONTROL_DT, ROBOT_RADIUS, NEST_RADIUS, PREY_RADIUS, HALF_SIZE, MAX_SPEED,
  WHEEL_BASE, IR_RANGE, IR_NOISE, BEARING_NOISE, DISTANCE_NOISE, PRECISE, COARSE_BIN, SLOP, BIAS_COEF, ITERATIONS,
- PATH_PREY_GAP, HOLD_TIME, SUCCESS_TOLERANCE) = range(23)
-if len(PARAM_NAMES) != 23:
+ SOLVER_TOLERANCE, PATH_PREY_GAP, HOLD_TIME, SUCCESS_TOLERANCE) = range(24)
+if len(PARAM_NAMES) != 24:
     raise ImportError("PARAM_NAMES and the positions below must list the same parameters")
 
 WORLD_FIELDS = ("positions", "headings", "velocities", "spins", "bias_velocities", "ranges", "prey", "has_prey",
@@ -89,67 +91,68 @@ def uniform(s: np.ndarray) -> float:
 
 
 @_jit
-def normal(s: np.ndarray) -> float:
-    """Standard normal (Box-Muller, one value per two uniforms)."""
-    u1 = 1.0 - uniform(s)  # (0, 1]
-    u2 = uniform(s)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+def normal_pair(s: np.ndarray) -> tuple[float, float]:
+    """Two independent standard normals (Marsaglia's polar method: no trigonometry)."""
+    while True:
+        u = 2.0 * uniform(s) - 1.0
+        v = 2.0 * uniform(s) - 1.0
+        r2 = u * u + v * v
+        if 0.0 < r2 < 1.0:
+            f = math.sqrt(-2.0 * math.log(r2) / r2)
+            return u * f, v * f
 
 
 # --- physics ---
 
 
 @_jit
-def _add_contact(count: int, a: int, partner: int, nx: float, ny: float, depth: float, n: int,
-                 impulses: np.ndarray, p: np.ndarray, scratch: np.ndarray) -> int:
-    """Record a contact (robot a, partner: robot index or n + static index) with normal n from a to the partner."""
+def _store(scratch: np.ndarray, count: int, a: int, partner: int, nx: float, ny: float, depth: float) -> int:
+    """Record a contact (robot a, partner: robot index or n + static index; normal from a to the partner)."""
     if count >= scratch.shape[0]:
         raise RuntimeError("chainenv.batch: more contacts than the contact buffer holds")
-    m_sum = 1.0 / p[MASS] + (1.0 / p[MASS] if partner < n else 0.0)
     scratch[count, 0] = a
     scratch[count, 1] = partner
     scratch[count, 2] = nx
     scratch[count, 3] = ny
-    scratch[count, 4] = 1.0 / m_sum
-    scratch[count, 5] = -p[BIAS_COEF] * min(0.0, depth + p[SLOP]) / p[PHYSICS_DT]
-    scratch[count, 6] = impulses[a, partner]  # warm start: the impulse this pair accumulated last sub-step
-    scratch[count, 7] = 0.0  # accumulated bias impulse
+    scratch[count, 4] = depth
     return count + 1
 
 
 @_jit
 def _find_contacts(pos: np.ndarray, prey: np.ndarray, has_prey: bool, impulses: np.ndarray, p: np.ndarray,
                    scratch: np.ndarray) -> int:
-    """Overlapping pairs after the position update: robot-robot, robot-wall, robot-nest, robot-prey."""
+    """Overlapping pairs after the position update (robot-robot, robot-wall, robot-nest, robot-prey), in that
+    order per robot, each with its normal mass, bias velocity and warm-start impulse (Chipmunk's pre-step)."""
     n = pos.shape[0]
     r = p[ROBOT_RADIUS]
     h = p[HALF_SIZE]
+    two_r = 2 * r
     count = 0
     for a in range(n):
         ax = pos[a, 0]
         ay = pos[a, 1]
         for j in range(a + 1, n):
             dx = pos[j, 0] - ax
+            if dx >= two_r or dx <= -two_r:  # too far apart along x to touch: skip the rest
+                continue
             dy = pos[j, 1] - ay
             distsq = dx * dx + dy * dy
-            if distsq < (2 * r) * (2 * r):
+            if distsq < two_r * two_r:
                 dist = math.sqrt(distsq)
                 if dist > 0.0:
-                    count = _add_contact(count, a, j, dx / dist, dy / dist, dist - 2 * r, n, impulses, p, scratch)
+                    count = _store(scratch, count, a, j, dx / dist, dy / dist, dist - two_r)
                 else:
-                    count = _add_contact(count, a, j, 1.0, 0.0, -2 * r, n, impulses, p, scratch)
+                    count = _store(scratch, count, a, j, 1.0, 0.0, -two_r)
         # walls: inner faces at -h, +h (x), -h, +h (y); the normal points from the robot into the wall
         if ax - r < -h:
-            count = _add_contact(count, a, n + 0, -1.0, 0.0, (ax + h) - r, n, impulses, p, scratch)
+            count = _store(scratch, count, a, n + 0, -1.0, 0.0, (ax + h) - r)
         if ax + r > h:
-            count = _add_contact(count, a, n + 1, 1.0, 0.0, (h - ax) - r, n, impulses, p, scratch)
+            count = _store(scratch, count, a, n + 1, 1.0, 0.0, (h - ax) - r)
         if ay - r < -h:
-            count = _add_contact(count, a, n + 2, 0.0, -1.0, (ay + h) - r, n, impulses, p, scratch)
+            count = _store(scratch, count, a, n + 2, 0.0, -1.0, (ay + h) - r)
         if ay + r > h:
-            count = _add_contact(count, a, n + 3, 0.0, 1.0, (h - ay) - r, n, impulses, p, scratch)
-        for s in range(2):  # the nest at the origin, the prey
-            if s == 1 and not has_prey:
-                continue
+            count = _store(scratch, count, a, n + 3, 0.0, 1.0, (h - ay) - r)
+        for s in range(2 if has_prey else 1):  # the nest at the origin, the prey
             cx = 0.0 if s == 0 else prey[0]
             cy = 0.0 if s == 0 else prey[1]
             radius = p[NEST_RADIUS] if s == 0 else p[PREY_RADIUS]
@@ -159,7 +162,16 @@ def _find_contacts(pos: np.ndarray, prey: np.ndarray, has_prey: bool, impulses: 
             if distsq < (r + radius) * (r + radius):
                 dist = math.sqrt(distsq)
                 nx, ny = (dx / dist, dy / dist) if dist > 0.0 else (1.0, 0.0)
-                count = _add_contact(count, a, n + 4 + s, nx, ny, dist - (r + radius), n, impulses, p, scratch)
+                count = _store(scratch, count, a, n + 4 + s, nx, ny, dist - (r + radius))
+    robot_inv = 1.0 / p[MASS]
+    for c in range(count):
+        partner = int(scratch[c, 1])
+        m_sum = robot_inv + (robot_inv if partner < n else 0.0)
+        depth = scratch[c, 4]
+        scratch[c, 4] = 1.0 / m_sum
+        scratch[c, 5] = -p[BIAS_COEF] * min(0.0, depth + p[SLOP]) / p[PHYSICS_DT]
+        scratch[c, 6] = impulses[int(scratch[c, 0]), partner]  # warm start: last sub-step's accumulated impulse
+        scratch[c, 7] = 0.0  # accumulated bias impulse
     return count
 
 
@@ -174,11 +186,31 @@ def _impulse(vel: np.ndarray, a: int, partner: int, n: int, nx: float, ny: float
 
 
 @_jit
+def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
+    """Turn robot i's heading cosine and sine (forces[i, 3:5]) by `turn` radians: a rotation by the turn's Taylor
+    cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond."""
+    if turn == 0.0:
+        return
+    if abs(turn) < 0.05:
+        t2 = turn * turn
+        c = 1.0 - t2 / 2 * (1.0 - t2 / 12 * (1.0 - t2 / 30 * (1.0 - t2 / 56)))
+        s = turn * (1.0 - t2 / 6 * (1.0 - t2 / 20 * (1.0 - t2 / 42 * (1.0 - t2 / 72))))
+    else:
+        c = math.cos(turn)
+        s = math.sin(turn)
+    cos_h = forces[i, 3]
+    sin_h = forces[i, 4]
+    forces[i, 3] = cos_h * c - sin_h * s
+    forces[i, 4] = sin_h * c + cos_h * s
+
+
+@_jit
 def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray, bias: np.ndarray,
             impulses: np.ndarray, pairs: np.ndarray, n_pairs: int, prey: np.ndarray, has_prey: bool,
             forward: np.ndarray, target_spin: np.ndarray, p: np.ndarray, scratch: np.ndarray,
             forces: np.ndarray) -> int:
     """One physics step of one env: drive forces, position update, contacts, velocity update, impulse solver.
+    forces (n, 5): fx, fy, torque (written here) and the heading's cosine and sine (kept up to date here).
 
     pairs[:n_pairs] are the contacts of the last sub-step (their impulses are kept in `impulses` for the warm
     start); returns the number of this sub-step's contacts, now in pairs."""
@@ -187,16 +219,17 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
     m_inv = 1.0 / mass
     i_inv = 1.0 / moment
     for i in range(n):  # kernels.drive_forces, from the state the last sub-step left
-        angle = head[i]
-        target_vx = np.cos(angle) * forward[i]
-        target_vy = np.sin(angle) * forward[i]
+        target_vx = forces[i, 3] * forward[i]  # forces[:, 3:5]: cos and sin of the heading
+        target_vy = forces[i, 4] * forward[i]
         forces[i, 0] = mass * (target_vx - vel[i, 0]) / dt
         forces[i, 1] = mass * (target_vy - vel[i, 1]) / dt
         forces[i, 2] = moment * (target_spin[i] - spin[i]) / dt
     for i in range(n):  # cpBodyUpdatePosition
         pos[i, 0] = pos[i, 0] + (vel[i, 0] + bias[i, 0]) * dt
         pos[i, 1] = pos[i, 1] + (vel[i, 1] + bias[i, 1]) * dt
-        head[i] = head[i] + (spin[i] + 0.0) * dt
+        turn = (spin[i] + 0.0) * dt
+        head[i] = head[i] + turn
+        _rotate(forces, i, turn)
         bias[i, 0] = 0.0
         bias[i, 1] = 0.0
     count = _find_contacts(pos, prey, has_prey, impulses, p, scratch)
@@ -206,7 +239,8 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
         spin[i] = spin[i] + forces[i, 2] * i_inv * dt
     for c in range(count):  # warm start
         _impulse(vel, int(scratch[c, 0]), int(scratch[c, 1]), n, scratch[c, 2], scratch[c, 3], scratch[c, 6], m_inv)
-    for it in range(int(p[ITERATIONS])):
+    for it in range(int(p[ITERATIONS]) if count else 0):
+        largest = 0.0  # the largest impulse change of this pass: converged below the tolerance
         for cc in range(count):
             c = cc if it % 2 == 0 else count - 1 - cc  # symmetric Gauss-Seidel: alternate the sweep direction
             a = int(scratch[c, 0])
@@ -226,6 +260,9 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
             scratch[c, 6] = max(jn_old - vrn * n_mass, 0.0)
             _impulse(bias, a, q, n, nx, ny, scratch[c, 7] - jb_old, m_inv)
             _impulse(vel, a, q, n, nx, ny, scratch[c, 6] - jn_old, m_inv)
+            largest = max(largest, abs(scratch[c, 7] - jb_old), abs(scratch[c, 6] - jn_old))
+        if largest < p[SOLVER_TOLERANCE]:
+            break
     for c in range(n_pairs):  # forget last sub-step's impulses, keep this one's
         impulses[pairs[c, 0], pairs[c, 1]] = 0.0
     for c in range(count):
@@ -249,6 +286,9 @@ def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, scratch: n
         right = wheels[i, 1] * p[MAX_SPEED]
         forward[i] = (left + right) / 2
         target_spin[i] = (right - left) / p[WHEEL_BASE]
+    for i in range(n):  # exact at the start of every control step; rotated through its sub-steps
+        forces[i, 3] = np.cos(head[i])
+        forces[i, 4] = np.sin(head[i])
     n_pairs = w[11][b]
     for _ in range(int(p[SUBSTEPS])):
         n_pairs = substep(pos, head, vel, spin, bias, impulses, pairs, n_pairs, prey, has_prey, forward,
@@ -268,7 +308,7 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
         """Env b's observation (n, size) float32, as `sensors.observe` (IR, K nearest blobs, own LED), noise
         from b's stream where a reading uses it."""
         _ = digest  # keys the cache on the callees' sources
-        ir_clean, counts, sel_dx, sel_dy, sel_emitter, sel_distance, atan, normals = sense
+        ir_clean, counts, sel_dx, sel_dy, sel_emitter, sel_distance, atan, normals, needed = sense
         pos, head, ranges, prey, has_prey, leds = w[0][b], w[1][b], w[5][b], w[6][b], w[7][b], w[8][b]
         rng = w[12][b]
         n, n_ir = ir_clean.shape
@@ -276,18 +316,26 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
                                p[NEST_RADIUS], p[PREY_RADIUS], ir_clean)
         kernels.select_blobs(pos, leds, ranges, prey, has_prey, counts, sel_dx, sel_dy, sel_emitter, sel_distance)
         bearing_at, distance_at, _ = kernels.noise_offsets(n, n_ir, counts)
+        count = 0  # the places in the reference's noise layout that a reading uses, in reading order
         for i in range(n):
             for s in range(n_ir):
                 if ir_clean[i, s] > 0:
-                    normals[i * n_ir + s] = normal(rng)
+                    needed[count] = i * n_ir + s
+                    count += 1
             for c in range(sel_emitter.shape[1]):
                 m = counts[c]
                 for q in range(sel_emitter.shape[2]):
                     j = sel_emitter[i, c, q]
                     if j >= 0:
                         atan[i, c, q] = math.atan2(sel_dy[i, c, q], sel_dx[i, c, q])
-                        normals[bearing_at[c] + i * m + j] = normal(rng)
-                        normals[distance_at[c] + i * m + j] = normal(rng)
+                        needed[count] = bearing_at[c] + i * m + j
+                        needed[count + 1] = distance_at[c] + i * m + j
+                        count += 2
+        for k in range(0, count, 2):
+            z1, z2 = normal_pair(rng)
+            normals[needed[k]] = z1
+            if k + 1 < count:
+                normals[needed[k + 1]] = z2
         kernels.assemble_observation(ir_clean, head, leds, counts, atan, sel_emitter, sel_distance, normals,
                                      p[IR_NOISE], p[BEARING_NOISE], p[DISTANCE_NOISE], p[PRECISE], p[COARSE_BIN],
                                      obs)

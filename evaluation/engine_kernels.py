@@ -32,7 +32,10 @@ TURN_LOW, TURN_HIGH = 3, 15  # schemas.SEARCH_TURN_STEPS, restated for the cache
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, ck)
 
 
-def _build(digest: int) -> tuple:  # the dispatchers begin, run
+def _build(digest: int) -> None:
+    """Define this module's kernels as closures over `digest`. They find each other as module globals, not as
+    closure cells: numba pickles closure values into its cache key, and a dispatcher's pickle differs per process."""
+    global _mark_explored, _measure, begin, controller_transition, controller_act, _control_step, run
     @_jit
     def _mark_explored(w: tuple, b: int, grid: np.ndarray, cell_size: float, half_size: float) -> None:
         """`measures.ExplorationGrid.update`: cells whose centre lies within the red range of a lit robot."""
@@ -169,7 +172,5 @@ def _build(digest: int) -> tuple:  # the dispatchers begin, run
                 done += 1
         return done
 
-    return begin, run, controller_transition, controller_act
 
-
-begin, run, controller_transition, controller_act = _build(DEPENDENCY_DIGEST)
+_build(DEPENDENCY_DIGEST)

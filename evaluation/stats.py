@@ -100,3 +100,31 @@ def best_groups(groups: list[Group], setup: Setup, k: int = 3) -> list[Group]:
     """The k best parameter pairs for a setup, in the paper's order (success rate, then median completion time)."""
     candidates = [g for g in groups if g.setup == setup and g.pair is not None]
     return sorted(candidates, key=lambda g: (*g.rank_key, g.pair))[:k]
+
+
+PERMUTATIONS = 10_000
+
+
+def ks_statistic(a: np.ndarray, b: np.ndarray) -> float:
+    """The two-sample Kolmogorov-Smirnov statistic: the largest gap between the two empirical distributions."""
+    points = np.concatenate([a, b])
+    cdf_a = np.searchsorted(np.sort(a), points, side="right") / len(a)
+    cdf_b = np.searchsorted(np.sort(b), points, side="right") / len(b)
+    return float(np.max(np.abs(cdf_a - cdf_b)))
+
+
+def ks_permutation_test(a: list[float], b: list[float], permutations: int = PERMUTATIONS,
+                        seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """Two-sample KS test by permutation: (statistic, p-value), p = share of relabellings with a statistic at
+    least as large (the observed one counted, so p > 0). (nan, nan) when a sample is empty."""
+    if not a or not b:
+        return math.nan, math.nan
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    observed = ks_statistic(x, y)
+    pooled = np.concatenate([x, y])
+    rng = np.random.default_rng(seed)
+    at_least = 1
+    for _ in range(permutations):
+        shuffled = rng.permutation(pooled)
+        at_least += ks_statistic(shuffled[:len(x)], shuffled[len(x):]) >= observed - 1e-12
+    return observed, at_least / (permutations + 1)

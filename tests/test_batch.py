@@ -71,7 +71,7 @@ def test_the_noise_stream_is_xoshiro256_starstar():
 def test_uniform_and_normal_draws_have_the_right_moments():
     state = stream_state(5, 1)
     u = np.array([bk.uniform(state) for _ in range(20_000)])
-    z = np.array([bk.normal(state) for _ in range(20_000)])
+    z = np.array([bk.normal_pair(state) for _ in range(10_000)]).ravel()
     assert u.min() >= 0.0 and u.max() < 1.0 and abs(u.mean() - 0.5) < 0.01
     assert abs(z.mean()) < 0.03 and abs(z.std() - 1.0) < 0.03
 
