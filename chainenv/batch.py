@@ -25,6 +25,9 @@ NOISE_STREAM = 0xB47C  # separates the engine's sensor-noise stream from other s
 SOLVER_ITERATIONS = 40
 """Most Gauss-Seidel passes per sub-step (pymunk: 10 one-way passes). With up to 40 passes of alternating direction
 the overlap in crowds of 50-100 robots pushed together is no worse than pymunk's (docs/engine-validation.md)."""
+NEIGHBOUR_MARGIN = 0.06
+"""Metres beyond contact within which robot pairs are listed as neighbours once per control step; the lists are
+rebuilt whenever some robot has moved half of it (a robot moves at most 0.024 m per control step at full speed)."""
 SOLVER_TOLERANCE = 1e-9
 """N s: a pass in which no contact impulse changes by more than this ends the solver (converged; impulses at full
 speed are about 0.1 N s)."""
@@ -48,7 +51,8 @@ def physics_params(config: ChainEnvConfig) -> np.ndarray:
               "bearing_noise": config.camera_bearing_noise, "distance_noise": config.camera_distance_noise,
               "precise": config.camera_precise_distance, "coarse_bin": config.camera_coarse_bin,
               "slop": COLLISION_SLOP, "bias_coef": 1.0 - math.pow(space.collision_bias, config.physics_dt),
-              "iterations": SOLVER_ITERATIONS, "solver_tolerance": SOLVER_TOLERANCE, "path_prey_gap": config.path_prey_gap,
+              "iterations": SOLVER_ITERATIONS, "solver_tolerance": SOLVER_TOLERANCE,
+              "neighbour_margin": NEIGHBOUR_MARGIN, "path_prey_gap": config.path_prey_gap,
               "hold_time": config.success_hold_time, "success_tolerance": SUCCESS_TOLERANCE}
     return np.array([float(values[name]) for name in bk.PARAM_NAMES])
 
@@ -86,7 +90,8 @@ class BatchWorld:
                       np.zeros((n, n_colours, k)), np.zeros((n, n_colours, k), dtype=np.int64),
                       np.zeros((n, n_colours, k)), np.zeros((n, n_colours, k)), np.zeros(n * (n_ir + 2 * (n + 2))),
                       np.zeros(n * (n_ir + 2 * n_colours * k), dtype=np.int64))
-        self.physics = (np.zeros((bk.CONTACTS_PER_ROBOT * n, 8)), np.zeros((n, 5)), np.zeros(n), np.zeros(n))
+        self.physics = (np.zeros((bk.CONTACTS_PER_ROBOT * n, 8)), np.zeros((n, 5)), np.zeros(n), np.zeros(n),
+                        np.zeros((n, n), dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros((n, 2)))
 
     def field(self, name: str) -> np.ndarray:
         """The batch array of a `WORLD_FIELDS` entry (a view: writing to it changes the world)."""

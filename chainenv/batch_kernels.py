@@ -47,12 +47,12 @@ def source_digest(*modules: ModuleType) -> int:
 
 PARAM_NAMES = ("mass", "moment", "physics_dt", "substeps", "control_dt", "robot_radius", "nest_radius", "prey_radius",
                "half_size", "max_speed", "wheel_base", "ir_range", "ir_noise", "bearing_noise", "distance_noise",
-               "precise", "coarse_bin", "slop", "bias_coef", "iterations", "solver_tolerance", "path_prey_gap",
-               "hold_time", "success_tolerance")
+               "precise", "coarse_bin", "slop", "bias_coef", "iterations", "solver_tolerance", "neighbour_margin",
+               "path_prey_gap", "hold_time", "success_tolerance")
 (MASS, MOMENT, PHYSICS_DT, SUBSTEPS, CONTROL_DT, ROBOT_RADIUS, NEST_RADIUS, PREY_RADIUS, HALF_SIZE, MAX_SPEED,
  WHEEL_BASE, IR_RANGE, IR_NOISE, BEARING_NOISE, DISTANCE_NOISE, PRECISE, COARSE_BIN, SLOP, BIAS_COEF, ITERATIONS,
- SOLVER_TOLERANCE, PATH_PREY_GAP, HOLD_TIME, SUCCESS_TOLERANCE) = range(24)
-if len(PARAM_NAMES) != 24:
+ SOLVER_TOLERANCE, NEIGHBOUR_MARGIN, PATH_PREY_GAP, HOLD_TIME, SUCCESS_TOLERANCE) = range(25)
+if len(PARAM_NAMES) != 25:
     raise ImportError("PARAM_NAMES and the positions below must list the same parameters")
 
 WORLD_FIELDS = ("positions", "headings", "velocities", "spins", "bias_velocities", "ranges", "prey", "has_prey",
@@ -120,9 +120,10 @@ def _store(scratch: np.ndarray, count: int, a: int, partner: int, nx: float, ny:
 
 @_jit
 def _find_contacts(pos: np.ndarray, prey: np.ndarray, has_prey: bool, impulses: np.ndarray, p: np.ndarray,
-                   scratch: np.ndarray) -> int:
-    """Overlapping pairs after the position update (robot-robot, robot-wall, robot-nest, robot-prey), in that
-    order per robot, each with its normal mass, bias velocity and warm-start impulse (Chipmunk's pre-step)."""
+                   scratch: np.ndarray, neighbours: np.ndarray, n_neighbours: np.ndarray) -> int:
+    """Overlapping pairs after the position update (robot-robot among the neighbour lists, robot-wall, robot-nest,
+    robot-prey), in that order per robot, each with its normal mass, bias velocity and warm-start impulse
+    (Chipmunk's pre-step)."""
     n = pos.shape[0]
     r = p[ROBOT_RADIUS]
     h = p[HALF_SIZE]
@@ -131,10 +132,9 @@ def _find_contacts(pos: np.ndarray, prey: np.ndarray, has_prey: bool, impulses: 
     for a in range(n):
         ax = pos[a, 0]
         ay = pos[a, 1]
-        for j in range(a + 1, n):
+        for k in range(n_neighbours[a]):
+            j = neighbours[a, k]
             dx = pos[j, 0] - ax
-            if dx >= two_r or dx <= -two_r:  # too far apart along x to touch: skip the rest
-                continue
             dy = pos[j, 1] - ay
             distsq = dx * dx + dy * dy
             if distsq < two_r * two_r:
@@ -186,6 +186,38 @@ def _impulse(vel: np.ndarray, a: int, partner: int, n: int, nx: float, ny: float
 
 
 @_jit
+def _neighbours(pos: np.ndarray, p: np.ndarray, neighbours: np.ndarray, n_neighbours: np.ndarray,
+                built_at: np.ndarray) -> None:
+    """For each robot a, the robots j > a (ascending) within 2 r + margin: the only ones that can touch it before
+    some robot has moved margin / 2 from `built_at`, the positions written here (a Verlet list)."""
+    n = pos.shape[0]
+    reach = 2 * p[ROBOT_RADIUS] + p[NEIGHBOUR_MARGIN]
+    for a in range(n):
+        built_at[a, 0] = pos[a, 0]
+        built_at[a, 1] = pos[a, 1]
+        count = 0
+        for j in range(a + 1, n):
+            dx = pos[j, 0] - pos[a, 0]
+            dy = pos[j, 1] - pos[a, 1]
+            if dx * dx + dy * dy < reach * reach:
+                neighbours[a, count] = j
+                count += 1
+        n_neighbours[a] = count
+
+
+@_jit
+def _moved_too_far(pos: np.ndarray, built_at: np.ndarray, margin: float) -> bool:
+    """Whether some robot has moved margin / 2 or more since the neighbour lists were built."""
+    limit = (margin / 2) * (margin / 2)
+    for a in range(pos.shape[0]):
+        dx = pos[a, 0] - built_at[a, 0]
+        dy = pos[a, 1] - built_at[a, 1]
+        if dx * dx + dy * dy >= limit:
+            return True
+    return False
+
+
+@_jit
 def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
     """Turn robot i's heading cosine and sine (forces[i, 3:5]) by `turn` radians: a rotation by the turn's Taylor
     cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond."""
@@ -207,13 +239,13 @@ def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
 @_jit
 def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray, bias: np.ndarray,
             impulses: np.ndarray, pairs: np.ndarray, n_pairs: int, prey: np.ndarray, has_prey: bool,
-            forward: np.ndarray, target_spin: np.ndarray, p: np.ndarray, scratch: np.ndarray,
-            forces: np.ndarray) -> int:
+            forward: np.ndarray, target_spin: np.ndarray, p: np.ndarray, phys: tuple) -> int:
     """One physics step of one env: drive forces, position update, contacts, velocity update, impulse solver.
     forces (n, 5): fx, fy, torque (written here) and the heading's cosine and sine (kept up to date here).
 
     pairs[:n_pairs] are the contacts of the last sub-step (their impulses are kept in `impulses` for the warm
-    start); returns the number of this sub-step's contacts, now in pairs."""
+    start); returns the number of this sub-step's contacts, now in pairs. phys: `physics_step`'s work arrays."""
+    scratch, forces, _, _, neighbours, n_neighbours, built_at = phys
     n = pos.shape[0]
     mass, moment, dt = p[MASS], p[MOMENT], p[PHYSICS_DT]
     m_inv = 1.0 / mass
@@ -232,7 +264,9 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
         _rotate(forces, i, turn)
         bias[i, 0] = 0.0
         bias[i, 1] = 0.0
-    count = _find_contacts(pos, prey, has_prey, impulses, p, scratch)
+    if _moved_too_far(pos, built_at, p[NEIGHBOUR_MARGIN]):
+        _neighbours(pos, p, neighbours, n_neighbours, built_at)
+    count = _find_contacts(pos, prey, has_prey, impulses, p, scratch, neighbours, n_neighbours)
     for i in range(n):  # cpBodyUpdateVelocity, damping 1, no gravity
         vel[i, 0] = vel[i, 0] + (0.0 + forces[i, 0] * m_inv) * dt
         vel[i, 1] = vel[i, 1] + (0.0 + forces[i, 1] * m_inv) * dt
@@ -275,9 +309,12 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
 
 
 @_jit
-def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, scratch: np.ndarray,
-                 forces: np.ndarray, forward: np.ndarray, target_spin: np.ndarray) -> None:
-    """One control step of env b's physics: wheels (n, 2) in [-1, 1] as `World.step`, then the clock."""
+def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, phys: tuple) -> None:
+    """One control step of env b's physics: wheels (n, 2) in [-1, 1] as `World.step`, then the clock.
+
+    phys: work arrays shared by the batch's envs (`BatchWorld.physics`): contacts (9 n, 8), forces (n, 5), forward
+    and target spin (n,), the neighbour lists (n, n) and their lengths (n,), where they were built (n, 2)."""
+    _, forces, forward, target_spin, neighbours, n_neighbours, built_at = phys
     pos, head, vel, spin, bias, impulses, pairs = w[0][b], w[1][b], w[2][b], w[3][b], w[4][b], w[9][b], w[10][b]
     prey, has_prey = w[6][b], w[7][b]
     n = wheels.shape[0]
@@ -289,10 +326,11 @@ def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, scratch: n
     for i in range(n):  # exact at the start of every control step; rotated through its sub-steps
         forces[i, 3] = np.cos(head[i])
         forces[i, 4] = np.sin(head[i])
+    _neighbours(pos, p, neighbours, n_neighbours, built_at)
     n_pairs = w[11][b]
     for _ in range(int(p[SUBSTEPS])):
         n_pairs = substep(pos, head, vel, spin, bias, impulses, pairs, n_pairs, prey, has_prey, forward,
-                          target_spin, p, scratch, forces)
+                          target_spin, p, phys)
     w[11][b] = n_pairs
     w[13][b] += p[CONTROL_DT]
     w[14][b] += 1
@@ -419,7 +457,6 @@ def chain_measures(w: tuple, b: int) -> tuple[int, float, int]:
 @_jit
 def physics_all(w: tuple, active: np.ndarray, wheels: np.ndarray, p: np.ndarray, phys: tuple) -> None:
     """One control step of physics for every active env: wheels (B, n, 2)."""
-    scratch, forces, forward, target_spin = phys
     for b in range(active.shape[0]):
         if active[b]:
-            physics_step(w, b, wheels[b], p, scratch, forces, forward, target_spin)
+            physics_step(w, b, wheels[b], p, phys)

@@ -147,7 +147,7 @@ def _build(digest: int) -> None:
             for i in range(n):
                 signs[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
         controller_act(o, b, ctrl, starts, signs, actions, wheels, w[8][b])
-        bk.physics_step(w, b, wheels, params, phys[0], phys[1], phys[2], phys[3])
+        bk.physics_step(w, b, wheels, params, phys)
         succeeded = bk.track_path(w, b, params)
         _measure(w, b, ctrl, meas)
         if succeeded:
