@@ -346,12 +346,12 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
         """Env b's observation (n, size) float32, as `sensors.observe` (IR, K nearest blobs, own LED), noise
         from b's stream where a reading uses it."""
         _ = digest  # keys the cache on the callees' sources
-        ir_clean, counts, sel_dx, sel_dy, sel_emitter, sel_distance, atan, normals, needed = sense
+        ir_clean, counts, sel_dx, sel_dy, sel_emitter, sel_distance, atan, normals, needed, offset_directions = sense
         pos, head, ranges, prey, has_prey, leds = w[0][b], w[1][b], w[5][b], w[6][b], w[7][b], w[8][b]
         rng = w[12][b]
         n, n_ir = ir_clean.shape
         kernels.ir_activations(pos, head, prey, has_prey, ir_offsets, p[ROBOT_RADIUS], p[IR_RANGE], p[HALF_SIZE],
-                               p[NEST_RADIUS], p[PREY_RADIUS], ir_clean)
+                               p[NEST_RADIUS], p[PREY_RADIUS], ir_clean, offset_directions)
         kernels.select_blobs(pos, leds, ranges, prey, has_prey, counts, sel_dx, sel_dy, sel_emitter, sel_distance)
         bearing_at, distance_at, _ = kernels.noise_offsets(n, n_ir, counts)
         count = 0  # the places in the reference's noise layout that a reading uses, in reading order

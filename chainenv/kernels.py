@@ -148,11 +148,15 @@ def noise_offsets(n: int, ir_count: int, counts: np.ndarray) -> tuple[np.ndarray
 @_jit
 def ir_activations(positions: np.ndarray, headings: np.ndarray, prey: np.ndarray, has_prey: bool,
                    ir_offsets: np.ndarray, robot_radius: float, ir_range: float, half_size: float,
-                   nest_radius: float, prey_radius: float, clean: np.ndarray) -> None:
+                   nest_radius: float, prey_radius: float, clean: np.ndarray,
+                   offset_directions: np.ndarray | None = None) -> None:
     """Noise-free IR activations (n, ir_count), as `sensors.ir_activation(sensors.ir_distances(...))`.
 
     A robot with no round body within culling distance and every wall farther than its rim + reach reads 0 on all
     sensors without casting its rays: every ray then ends at the reach (t = ir_range, activation exactly 0).
+    offset_directions (ir_count, 2), the cosines and sines of ir_offsets, makes the rays' directions rotations of
+    them by the heading: about half the work, equal to the reference only to rounding (the batch engine's choice;
+    the env passes None, the reference's cos and sin of heading + offset).
     """
     n = positions.shape[0]
     n_ir = ir_offsets.shape[0]
@@ -192,10 +196,18 @@ def ir_activations(positions: np.ndarray, headings: np.ndarray, prey: np.ndarray
             for s in range(n_ir):
                 clean[i, s] = 0.0
             continue
+        cos_heading = np.cos(headings[i])
+        sin_heading = np.sin(headings[i])
         for s in range(n_ir):
-            angle = headings[i] + ir_offsets[s]
-            ux = np.cos(angle)
-            uy = np.sin(angle)
+            if offset_directions is None:
+                angle = headings[i] + ir_offsets[s]
+                ux = np.cos(angle)
+                uy = np.sin(angle)
+            else:
+                co = offset_directions[s, 0]
+                so = offset_directions[s, 1]
+                ux = cos_heading * co - sin_heading * so
+                uy = sin_heading * co + cos_heading * so
             ox = px + r * ux
             oy = py + r * uy
             t = reach
