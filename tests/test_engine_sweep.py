@@ -25,7 +25,7 @@ REFERENCE = PolicySpec("reference", {"p_explore_to_chain": 1.0, "p_chain_to_expl
 
 
 def cells(seeds=range(3), time_limit=60.0):
-    return make_cells([REFERENCE], [Setup(5, 0.6), Setup(5, None)], seeds, time_limit, sample_times=(0.0, 60.0))
+    return make_cells([REFERENCE], [Setup(5, 0.6), Setup(5, None)], seeds, time_limit, sample_times=(0.0, time_limit))
 
 
 def test_compiled_sweep_pool_rows_equal_in_process_rows_and_the_engines_results(tmp_path):
@@ -104,3 +104,15 @@ def test_compare_on_the_compiled_engine(tmp_path):
     paths = run_compare(specs, [Setup(5, 0.6)], [0, 1], out, 60.0, workers=1, progress=False, engine="compiled")
     text = (out / "compare.md").read_text()
     assert out / "compare.md" in paths and text.count("| 5x0.6 |") == 2 and "| 2 |" in text
+
+
+def test_a_compiled_sweep_under_ray_gives_the_pool_rows(tmp_path):
+    pytest.importorskip("ray", reason="Ray is an optional extra (pip install 'chainenv[ray]')")
+    from evaluation.ray_runner import RayBackend
+
+    grid = cells(range(2), 24.0)
+    with Store(tmp_path / "ray.db") as store:
+        assert run_sweep(grid, store, backend=RayBackend(workers=2), progress=False, engine="compiled")["ok"] == 4
+    with Store(tmp_path / "pool.db") as store:
+        run_sweep(grid, store, workers=2, progress=False, engine="compiled")
+    assert rows(tmp_path / "ray.db") == rows(tmp_path / "pool.db")
