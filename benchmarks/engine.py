@@ -30,7 +30,7 @@ from evaluation.trial import run_trial
 SETUP = Setup(10, 1.8)
 PAIR = (0.125, 2.0**-8)
 SEEDS = range(8)
-TRIAL_SECONDS = 250.0
+TRIAL_SECONDS = 1000.0
 COST_SECONDS = 500.0
 TRIAL_STEPS = math.ceil(10_000 / 0.12 - 1e-9)  # 83,334
 REPEATS = 3

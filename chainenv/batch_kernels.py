@@ -11,9 +11,10 @@ contacts this is pymunk's motion to rounding (tests/test_batch.py); with them it
 
 Sensing and the path test reuse `chainenv.kernels` (IR, blob selection, assembly, chain search). Noise comes from a
 per-env xoshiro256** stream (`next_u64`, normals in pairs by the polar method), drawn only where a reading uses it,
-so an env's results depend on its own seeds alone. arctan2 is evaluated here (libm), so observations are not bit-identical to the env's (SVML) ones.
+so an env's results depend on its own seeds alone. arctan2 is evaluated here (libm), and IR rays are rotations of
+the sensor directions, so observations equal the env's (SVML arctan2, cos and sin per ray) only to rounding.
 
-The batch arrays come as one tuple (`World` in `chainenv.batch` builds it; `WORLD_FIELDS` names its entries) and one
+The batch arrays come as one tuple (`BatchWorld` in `chainenv.batch` builds it; `WORLD_FIELDS` names its entries) and one
 float64 parameter array (`PARAM_NAMES`).
 """
 

@@ -118,7 +118,7 @@ def outcome_section(db_dir: Path, trials: int, time_limit: float) -> tuple[list[
             ok = False
             continue
         env_ci, comp_ci = wilson_interval(env.successes, env.n), wilson_interval(comp.successes, comp.n)
-        agree = env_ci[0] <= comp.rate <= env_ci[1] and comp_ci[0] <= env.rate <= comp_ci[1]
+        agree = _within(comp.rate, env_ci) and _within(env.rate, comp_ci)
         d, p = ks_permutation_test(list(env.completion_times), list(comp.completion_times))
         passed = not p < ALPHA  # nan (too few successes to test) is reported, not counted as a failure
         ok &= agree and passed
@@ -135,6 +135,11 @@ def outcome_section(db_dir: Path, trials: int, time_limit: float) -> tuple[list[
                      f"{'yes' if passed else 'NO'} |")
     lines += ["", _paired_note(db_dir, time_limit), ""]
     return lines, ok
+
+
+def _within(rate: float, interval: tuple[float, float]) -> bool:
+    """rate inside the interval, up to rounding (Wilson's bound at 0 of 75 comes out as 1e-17, not 0)."""
+    return interval[0] - 1e-12 <= rate <= interval[1] + 1e-12
 
 
 def _paired_note(db_dir: Path, time_limit: float) -> str:
@@ -185,7 +190,7 @@ def fig6_section(db_dir: Path, time_limit: float) -> tuple[list[str], bool]:
     return lines, ok
 
 
-def write_report(out: Path, db_dir: Path, args: argparse.Namespace, cost: dict[str, float], minutes: float) -> None:
+def write_report(out: Path, db_dir: Path, args: argparse.Namespace, cost: dict[str, float]) -> None:
     physics, physics_ok = physics_section()
     outcomes, outcomes_ok = outcome_section(db_dir, args.trials, args.time_limit)
     fig6, fig6_ok = fig6_section(db_dir, args.fig6_time_limit)
@@ -194,18 +199,16 @@ def write_report(out: Path, db_dir: Path, args: argparse.Namespace, cost: dict[s
              "Made by `results/run_engine_validation.sh` (`python -m evaluation.engine_validation "
              f"--db-dir {db_dir} --trials {args.trials} --time-limit {args.time_limit:g} --fig6-trials "
              f"{args.fig6_trials} --fig6-time-limit {args.fig6_time_limit:g}`); the trials are in `{db_dir}/env.db` "
-             f"and `{db_dir}/compiled.db`. Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-             f"{minutes:.0f} min of wall time for this run.", "",
+             f"and `{db_dir}/compiled.db`. Written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.", "",
              "| check | verdict |", "|---|---|",
              f"| contact-free motion to 1e-9 m; crowds: overlap no deeper than pymunk's, nobody leaves the arena | "
              f"{verdict[physics_ok]} |",
              f"| outcomes: success rates within each other's 95 % intervals, completion times KS p >= {ALPHA} | "
              f"{verdict[outcomes_ok]} |",
              f"| Fig. 6 exploration curves within their spread | {verdict[fig6_ok]} |", "",
-             f"Core seconds of the stored trials (their wall times): env {cost.get('env', 0):,.0f} s, compiled "
-             f"{cost.get('compiled', 0):,.0f} s"
-             + (f" ({cost['env'] / cost['compiled']:.1f}x)" if cost.get("compiled") else "") + "; the machine "
-             "was shared, so this ratio is indicative only (`python -m benchmarks engine` measures it side by side).",
+             f"The stored trials' wall times add up to {cost.get('env', 0):,.0f} s (env) and "
+             f"{cost.get('compiled', 0):,.0f} s (compiled) of one core each. They ran at different times on a shared "
+             "machine, so their ratio is no speed measure: `python -m benchmarks engine` measures that side by side.",
              ""] + physics + outcomes + fig6
     temporary = out.with_suffix(".tmp")
     temporary.write_text("\n".join(lines) + "\n")
@@ -229,10 +232,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("time_limit", "fig6_time_limit"):
         if not 0 < getattr(args, name) < math.inf:
             parser.error(f"argument --{name.replace('_', '-')}: must be a positive number of seconds")
-    start = time.monotonic()
     cells = outcome_cells(args.trials, args.time_limit) + fig6_cells(args.fig6_trials, args.fig6_time_limit)
     cost = run_trials(args.db_dir, cells, args.workers)
-    write_report(args.out, args.db_dir, args, cost, (time.monotonic() - start) / 60)
+    write_report(args.out, args.db_dir, args, cost)
     print(args.out)
     return 0
 
