@@ -111,8 +111,8 @@ def _check_trial(trial: EngineTrial) -> None:
     if not isinstance(trial.setup, Setup):
         raise ValueError(f"trial setup must be a Setup, got {trial.setup!r}")
     try:
-        chainenv.make_config(n_robots=trial.setup.n_robots, prey_distance=trial.setup.prey_distance,
-                             **trial.config_overrides)
+        config = chainenv.make_config(n_robots=trial.setup.n_robots, prey_distance=trial.setup.prey_distance,
+                                      **trial.config_overrides)
     except (TypeError, ValueError) as error:
         raise ValueError(f"setup {trial.setup.label}: {error}") from None
     if not (0 < trial.time_limit < math.inf):
@@ -120,7 +120,7 @@ def _check_trial(trial: EngineTrial) -> None:
     stream_state(trial.seed, 0)  # a non-negative int seed
     stream_state(trial.resolved_policy_seed, 0)
     ChainController(trial.p_explore_to_chain, trial.p_chain_to_explore)  # probabilities in [0, 1]
-    _sample_steps(trial.sample_times, 0.12, trial.time_limit)  # instants inside the trial
+    _sample_steps(trial.sample_times, config.control_dt, trial.time_limit)  # instants inside the trial
 
 
 class _BatchRunner:
@@ -144,6 +144,7 @@ class _BatchRunner:
         self.geometry = np.array([grid.cell_size, config.half_size])
         self.status = np.zeros(size, dtype=np.int64)
         self.max_steps = np.zeros(size, dtype=np.int64)
+        self.meas: tuple = ()  # the measures' arrays, sized in `run` for the queue's sample instants
 
     def _constants(self, p_explore: float, p_chain: float) -> np.ndarray:
         """The controller kernels' constants for a parameter pair, as `ChainController` builds them."""
