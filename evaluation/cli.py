@@ -14,6 +14,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from evaluation.engine import ENGINES
 from evaluation.policies import PolicySpec, PolicyUnavailable
 from evaluation.presets import PRESETS
 from evaluation.setups import Setup, parse_setup
@@ -114,6 +115,9 @@ def _runner_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_set_option(p, OWNED_FIELDS)
     p.set_defaults(subparser=p)
+    p.add_argument("--engine", choices=ENGINES, default="env",
+                   help="env: the PettingZoo env (pymunk), any policy; compiled: the batched compiled engine, "
+                        "reference policy only, about 10x faster (its own trial keys; README, Evaluation)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -202,7 +206,8 @@ def _sweep(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         seeds = args.seeds or range(args.trials)
         cells = make_cells(args.policies, args.setups, seeds, args.time_limit or 10_000.0, config_overrides=overrides)
     with Store(args.db) as store:
-        counts = run_sweep(cells, store, args.workers, _backend(args), progress=not args.no_progress)
+        counts = run_sweep(cells, store, args.workers, _backend(args), progress=not args.no_progress,
+                           engine=args.engine)
     print(f"{len(cells)} cells: {counts['skipped']} already stored, {counts['ok']} run "
           f"({counts['successes']} successes), {counts['failed']} failed -> {args.db}")
 
@@ -222,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
             overrides = overrides_from(args.subparser, args, OWNED_FIELDS)
             for path in run_compare(args.policies, args.setups, args.seeds, args.out, args.time_limit, args.db,
                                     args.workers, _backend(args), progress=not args.no_progress,
-                                    config_overrides=overrides):
+                                    config_overrides=overrides, engine=args.engine):
                 print(path)
         elif args.command == "race":
             _race(parser, args)

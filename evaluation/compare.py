@@ -23,31 +23,31 @@ from evaluation.setups import Setup  # noqa: E402
 from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
 from evaluation.store import Store, config_json  # noqa: E402
 from evaluation.sweep import Backend, Cell, make_cells, run_sweep  # noqa: E402
-from evaluation.trial import code_version  # noqa: E402
+from evaluation.engine import engine_version  # noqa: E402
 from policies.atomic import write_text_atomic  # noqa: E402
 
 
 def run_compare(policies: list[PolicySpec], setups: list[Setup], seeds: list[int], out: str | Path,
                 time_limit: float, db: str | Path | None = None, workers: int | None = None,
                 backend: Backend | None = None, progress: bool = True,
-                config_overrides: dict[str, Any] | None = None) -> list[Path]:
+                config_overrides: dict[str, Any] | None = None, engine: str = "env") -> list[Path]:
     """Run every policy on every setup and seed (resuming from `db`), then write compare.md and compare.png/svg.
 
-    `config_overrides` (chainenv config fields) apply to every trial and are part of each stored key."""
+    `config_overrides` (chainenv config fields) apply to every trial and are part of each stored key. engine:
+    'env' (the PettingZoo env, pymunk) or 'compiled' (the batched engine, reference policy only)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cells = make_cells(policies, setups, seeds, time_limit, config_overrides=config_overrides)
     with Store(db or out / "compare.db") as store:
-        run_sweep(cells, store, workers=workers, backend=backend, progress=progress)
+        run_sweep(cells, store, workers=workers, backend=backend, progress=progress, engine=engine)
         by_key = {row["key"]: row for row in store.trials()}
-    table = _summarise(cells, by_key)
+    table = _summarise(cells, by_key, engine_version(engine))
     markdown = write_text_atomic(out / "compare.md", _markdown(table, time_limit, config_overrides or {}))
     return _plot(table, out) + [markdown]
 
 
-def _summarise(cells: list[Cell], by_key: dict[str, dict]) -> dict[tuple[str, str], dict]:
+def _summarise(cells: list[Cell], by_key: dict[str, dict], version: str) -> dict[tuple[str, str], dict]:
     """(policy label, setup label) -> n, successes, failed cells, rate CI, median and its CI."""
-    version = code_version()
     table: dict[tuple[str, str], dict] = {}
     for cell in cells:
         entry = table.setdefault((cell.policy.label, cell.setup.label), {"n": 0, "successes": 0, "failed": 0,

@@ -224,3 +224,31 @@ def friedman_survivors(costs: np.ndarray, alpha: float = 0.05) -> tuple[np.ndarr
     spread = math.sqrt(max(0.0, 2 * n * (1 - t / (n * (k - 1))) * (a - c) / df))
     best = sums.min()
     return sums - best <= t_quantile(1 - alpha / 2, df) * spread, p
+
+
+PERMUTATIONS = 10_000
+
+
+def ks_statistic(a: np.ndarray, b: np.ndarray) -> float:
+    """The two-sample Kolmogorov-Smirnov statistic: the largest gap between the two empirical distributions."""
+    points = np.concatenate([a, b])
+    cdf_a = np.searchsorted(np.sort(a), points, side="right") / len(a)
+    cdf_b = np.searchsorted(np.sort(b), points, side="right") / len(b)
+    return float(np.max(np.abs(cdf_a - cdf_b)))
+
+
+def ks_permutation_test(a: list[float], b: list[float], permutations: int = PERMUTATIONS,
+                        seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """Two-sample KS test by permutation: (statistic, p-value), p = share of relabellings with a statistic at
+    least as large (the observed one counted, so p > 0). (nan, nan) when a sample is empty."""
+    if not a or not b:
+        return math.nan, math.nan
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    observed = ks_statistic(x, y)
+    pooled = np.concatenate([x, y])
+    rng = np.random.default_rng(seed)
+    at_least = 1
+    for _ in range(permutations):
+        shuffled = rng.permutation(pooled)
+        at_least += ks_statistic(shuffled[:len(x)], shuffled[len(x):]) >= observed - 1e-12
+    return observed, at_least / (permutations + 1)

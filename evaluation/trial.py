@@ -20,8 +20,10 @@ from policies.protocol import default_policy_seed, steps_for
 BEHAVIOURS = ("search", "explore", "chain", "finished")
 _ROOT = Path(__file__).resolve().parent.parent
 TRIAL_CODE = ("chainenv", "policies", "evaluation/trial.py", "evaluation/measures.py", "evaluation/policies.py",
-              "evaluation/setups.py")
-"""The sources that decide what a trial records: the env, the policies, the trial loop and its measures."""
+              "evaluation/setups.py", "evaluation/engine.py", "evaluation/engine_kernels.py",
+              "evaluation/engine_physics.py")
+"""The sources that decide what a trial records: the env, the policies, the trial loop and its measures, and the
+compiled engine."""
 
 
 def source_digest(root: Path) -> str:
