@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from evaluation.setups import Setup, prob_label
 from evaluation.stats import friedman_survivors, wilson_interval
 from evaluation.store import Store
 from evaluation.sweep import Backend, Cell, make_cells, run_sweep
+from evaluation.engine import engine_version
 from evaluation.trial import code_version
 
 Instance = tuple[Setup, int]
@@ -57,21 +59,23 @@ class RaceResult:
 
 def race(name: str, candidates: list[PolicySpec], instances: list[Instance], store: Store, time_limit: float,
          block: int = 5, first_test: int = 10, alpha: float = 0.05, workers: int | None = None,
-         backend: Backend | None = None, progress: bool = True) -> RaceResult:
-    """Race `candidates` over `instances` in blocks of `block`, storing every trial in `store`."""
+         backend: Backend | None = None, progress: bool = True, engine: str = "env",
+         config_overrides: dict[str, Any] | None = None) -> RaceResult:
+    """Race `candidates` over `instances` in blocks of `block`, storing every trial in `store`; `engine` 'compiled'
+    runs the trials in the batched engine (the reference policy only); `config_overrides` apply to every trial."""
     if block < 1 or first_test < 2:
         raise ValueError(f"race block = {block} and first_test = {first_test}: need block >= 1, first_test >= 2")
     candidates = [resolve_spec(c) for c in candidates]
     if len({c.label for c in candidates}) != len(candidates):
         raise ValueError("race candidates must differ; the same candidate is listed twice")
-    version = code_version()
+    version = engine_version(engine)
     result = RaceResult(name, candidates, list(instances), np.full((0, len(candidates)), np.nan))
     for start in range(0, len(instances), block):
         chunk = instances[start:start + block]
         alive = result.survivors
-        cells = {(i, j): _cell(candidates[j], setup, seed, time_limit)
+        cells = {(i, j): _cell(candidates[j], setup, seed, time_limit, config_overrides or {})
                  for i, (setup, seed) in enumerate(chunk, start) for j in alive}
-        run_sweep(list(cells.values()), store, workers=workers, backend=backend, progress=False)
+        run_sweep(list(cells.values()), store, workers=workers, backend=backend, progress=False, engine=engine)
         rows = {r["key"]: r for r in store.trials()}
         costs = np.full((len(chunk), len(candidates)), np.nan)
         for (i, j), cell in cells.items():
@@ -97,8 +101,8 @@ def race(name: str, candidates: list[PolicySpec], instances: list[Instance], sto
     return result
 
 
-def _cell(policy: PolicySpec, setup: Setup, seed: int, time_limit: float) -> Cell:
-    (cell,) = make_cells([policy], [setup], [seed], time_limit)
+def _cell(policy: PolicySpec, setup: Setup, seed: int, time_limit: float, overrides: dict[str, Any]) -> Cell:
+    (cell,) = make_cells([policy], [setup], [seed], time_limit, config_overrides=overrides)
     return cell
 
 

@@ -33,3 +33,19 @@ def test_bad_race_arguments_are_refused_by_name(tmp_path):
         main(args)  # neither --policies nor --pairs
     with pytest.raises(SystemExit):
         main(args + ["--pairs", "paper", "--policies", "random"])
+
+
+def test_a_race_on_the_compiled_engine_stores_compiled_trials_under_the_config_it_was_given(tmp_path):
+    from evaluation.engine import engine_version
+
+    db = tmp_path / "race.db"
+    args = ["race", "--policies", "reference:p_explore_to_chain=1.0,p_chain_to_explore=0.5",
+            "reference:p_explore_to_chain=0.5,p_chain_to_explore=0.25", "--setups", "5x0.6", "--seeds", "0-3",
+            "--block", "4", "--first-test", "4", "--time-limit", "200", "--engine", "compiled", "--set",
+            "max_speed=0.25", "--db", str(db), "--out", str(tmp_path), "--workers", "1", "--no-progress"]
+    assert main(args) == 0
+    with Store(db) as store:
+        rows = store.trials()
+    assert len(rows) == 8 and {r["code_version"] for r in rows} == {engine_version("compiled")}
+    assert {r["config"] for r in rows} == {'{"max_speed": 0.25}'}
+    assert "## 5x0.6" in (tmp_path / "race.md").read_text()
