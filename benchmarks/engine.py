@@ -26,9 +26,10 @@ from evaluation.engine import EngineTrial, run_compiled
 from evaluation.policies import PolicySpec
 from evaluation.setups import PAPER_SETUPS, PARAMETER_GRID, TRIALS, Setup, best_pair_stand_in
 from evaluation.trial import run_trial
+from policies import PAPER_PAIR
 
 SETUP = Setup(10, 1.8)
-PAIR = (0.125, 2.0**-8)
+PAIR = PAPER_PAIR
 SEEDS = range(8)
 TRIAL_SECONDS = 1000.0
 COST_SECONDS = 500.0

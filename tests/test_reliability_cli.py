@@ -63,7 +63,7 @@ def sweep(*args: str) -> list[str]:
     (["--time-limit", "nan"], ["argument --time-limit", "finite"]),
     (["--time-limit", "inf"], ["argument --time-limit", "finite"]),
     (["--policies", "reference:p_explore_to_chain=2"], ["policy reference", "p_explore_to_chain = 2.0"]),
-    (["--policies", "reference:nonsense=1"], ["policy reference", "unexpected keyword argument 'nonsense'"]),
+    (["--policies", "reference:nonsense=1"], ["policy reference", "unknown controller parameter 'nonsense'"]),
 ])
 def test_sweep_refuses_bad_arguments_by_name_before_writing_anything(args, words, tmp_path):
     result = run(sweep(*args), tmp_path)
