@@ -272,12 +272,14 @@ def _race(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     else:
         races = [(s.label, [(s, seed) for seed in args.seeds]) for s in args.setups]
     overrides = overrides_from(args.subparser, args, OWNED_FIELDS)
+    results = []
     with Store(args.db) as store:
-        results = [race(name, candidates, instances, store, args.time_limit, args.block, args.first_test,
-                        args.alpha, args.workers, _backend(args), progress=not args.no_progress, engine=args.engine,
-                        config_overrides=overrides)
-                   for name, instances in races]
-    print(write_race(results, args.out, args.time_limit, args.alpha))
+        for name, instances in races:  # race.md is rewritten after each race, so a stopped run keeps its report
+            results.append(race(name, candidates, instances, store, args.time_limit, args.block, args.first_test,
+                                args.alpha, args.workers, _backend(args), progress=not args.no_progress,
+                                engine=args.engine, config_overrides=overrides))
+            path = write_race(results, args.out, args.time_limit, args.alpha)
+    print(path)
 
 
 def _paired(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
