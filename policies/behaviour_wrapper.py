@@ -19,9 +19,12 @@ from pettingzoo.utils import BaseParallelWrapper
 from chainenv.layout import Led, ObservationLayout, make_actions, next_led
 from policies import schemas
 from policies.controller import REACHED, previous_led
-from policies.params import DEFAULT_PARAMS
+from policies.params import controller_params
 from policies.perception import RED, Perception
 
+PRIMITIVE_PARAMS = controller_params(tail_prey_pull=0.5)
+"""The schemas' distances and gains inside the primitives: those the shipped behaviour-level models were trained with
+(issue 5), kept when the reference controller's were calibrated (issue 11), so that the models act as trained."""
 EXECUTOR_SEED_STREAM = 0xBE4A  # separates the executor's draws from the env's when both come from one seed
 
 
@@ -64,14 +67,15 @@ class BehaviourExecutor:
         p = Perception.from_observations(obs, self.layout)
         tracked = self._update_follow(p, choices)
         orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
-                                      DEFAULT_PARAMS.orbit_radius)
+                                      PRIMITIVE_PARAMS.orbit_radius)
         straight = schemas.go_straight(p.n)
         motions = {
             Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir,
                                                           self.turn_steps, self.turn_sign, self._rng),
             Primitive.OUTWARD: lambda: np.where(tracked[:, None], orbit, straight),
             Primitive.HOMEWARD: lambda: np.where(tracked[:, None], orbit, straight),
-            Primitive.HOLD: lambda: np.where(tracked[:, None], schemas.hold_chain(p, self.follow), 0.0),
+            Primitive.HOLD: lambda: np.where(tracked[:, None], schemas.hold_chain(p, self.follow, PRIMITIVE_PARAMS),
+                                             0.0),
             Primitive.APPROACH_PREY: lambda: np.where(p.seen[:, RED, None],
                                                       schemas.approach(p.direction[:, RED]), straight),
         }

@@ -34,7 +34,8 @@ class ControllerParams:
                                        "farther than this")
     align_gain: float = _param(0.6, (0.2, 1.0), "weight of the alignment schema (Fig. 3b) against the spacing "
                                "pull (1)")
-    tail_prey_pull: float = _param(0.5, (0.0, 1.0), "weight of a tail's lean towards a prey it sees")
+    tail_prey_pull: float = _param(1.0, (0.0, 1.0), "weight of a tail's lean towards a prey it sees (calibrated, "
+                                   "issue 11; 0.5 before)")
     finished_reach: float = _param(0.30, (0.30, 0.45), "a finished robot closes in on the prey only while its "
                                    "previous neighbour is measured within this (0.375 = the camera's first coarse "
                                    "bin, 0.30-0.45 m)")
