@@ -1,5 +1,6 @@
 """F-Race on a results DB: a hopeless candidate is dropped early, a rerun replays the race from the stored trials."""
 
+import numpy as np
 import pytest
 
 from evaluation import PolicySpec, Setup
@@ -7,8 +8,11 @@ from evaluation.cli import main
 from evaluation.race import race
 from evaluation.store import Store
 
-CANDIDATES = [PolicySpec("reference", {"p_explore_to_chain": 1.0, "p_chain_to_explore": 0.5}), PolicySpec("random"),
-              PolicySpec("reference", {"p_explore_to_chain": 0.5, "p_chain_to_explore": 0.25})]
+FAST = {"p_explore_to_chain": 1.0, "p_chain_to_explore": 0.5}
+CANDIDATES = [PolicySpec("reference", FAST), PolicySpec("random"),
+              PolicySpec("reference", {**FAST, "finished_reach": 0.30})]
+"""Candidates 0 and 2 are the same controller (0.30 is the default reach) under two labels: they tie on every seed,
+so the race can drop neither, while random, which never forms a path, ranks last everywhere."""
 INSTANCES = [(Setup(5, 0.6), seed) for seed in range(8)]
 
 
@@ -16,12 +20,13 @@ def test_a_hopeless_candidate_is_dropped_and_a_rerun_replays_without_new_trials(
     with Store(tmp_path / "race.db") as store:
         first = race("5x0.6", CANDIDATES, INSTANCES, store, 300.0, block=4, first_test=4, workers=1, progress=False)
         assert first.dropped_at == {1: 4}, "random never forms a path: out after the first test"
+        np.testing.assert_array_equal(first.costs[:, 0], first.costs[:, 2])  # the twins, seed by seed
         assert first.trials_run == 3 * 4 + 2 * 4
         stored = len(store.trials())
         again = race("5x0.6", CANDIDATES, INSTANCES, store, 300.0, block=4, first_test=4, workers=1, progress=False)
         assert len(store.trials()) == stored, "everything came from the DB"
     assert again.dropped_at == first.dropped_at and again.log == first.log
-    assert (again.costs == first.costs).all() or str(again.costs) == str(first.costs)
+    np.testing.assert_array_equal(again.costs, first.costs)
 
 
 def test_bad_race_arguments_are_refused_by_name(tmp_path):
