@@ -2,7 +2,7 @@
 
     .venv/bin/python results/ablations/summary.py
 """
-import sqlite3, sys
+import sqlite3
 from evaluation.paired import mcnemar_exact, paired_difference_interval
 import numpy as np
 def load(name):
