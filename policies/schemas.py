@@ -26,8 +26,14 @@ TURN_SATURATION = 1.0  # radians
 
 
 def collision_avoidance(perception: Perception, ir_directions: np.ndarray) -> np.ndarray:
-    """Away from every IR activation, weighted by its strength (always active, paper 4)."""
-    return -AVOID_GAIN * perception.ir @ ir_directions  # (n, 15) @ (15, 2)
+    """Away from every IR activation, weighted by its strength (always active, paper 4).
+
+    Summed sensor by sensor, in the kernels' order (a BLAS matmul may add in another order, and where the other
+    schemas cancel exactly, as a tail's prey pull and spacing push can, that last bit decides the turn)."""
+    total = np.zeros((perception.n, 2))
+    for s in range(ir_directions.shape[0]):
+        total = total + perception.ir[:, s, None] * ir_directions[s]
+    return -AVOID_GAIN * total
 
 
 def go_straight(n: int) -> np.ndarray:
