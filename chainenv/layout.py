@@ -67,6 +67,12 @@ class ObservationLayout:
         return 2 * np.pi * np.arange(self.ir_count) / self.ir_count
 
     @property
+    def ir_directions(self) -> np.ndarray:
+        """Unit vector of each IR sensor in the robot's frame (x ahead, y left), shape (ir_count, 2)."""
+        angles = self.ir_angles
+        return np.stack([np.cos(angles), np.sin(angles)], axis=1)
+
+    @property
     def front_ir(self) -> np.ndarray:
         """Indices of the IR sensors within FRONT_IR_HALF_ANGLE of straight ahead, right to left (int64).
 

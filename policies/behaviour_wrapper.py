@@ -43,8 +43,7 @@ class BehaviourExecutor:
 
     def __init__(self, layout: ObservationLayout) -> None:
         self.layout = layout
-        angles = 2 * np.pi * np.arange(layout.ir_count) / layout.ir_count
-        self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
+        self._ir_directions = layout.ir_directions  # (ir_count, 2)
         self._front_ir = layout.front_ir
         self._rng = np.random.default_rng()
         self.reset(0)

@@ -63,8 +63,7 @@ class ChainController:
         self.p_chain_to_explore = float(p_chain_to_explore)
         self.model: ControllerParams = controller_params(**model_params)  # unpublished distances and gains
         self.layout = layout or ObservationLayout(ir_count=15, blobs_per_colour=4)
-        angles = 2 * np.pi * np.arange(self.layout.ir_count) / self.layout.ir_count
-        self._ir_directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (ir_count, 2)
+        self._ir_directions = self.layout.ir_directions  # (ir_count, 2)
         self._front_ir = self.layout.front_ir  # (k,) the sensors within 50 degrees of straight ahead
         self._seed = seed
         self.use_kernels = use_kernels
@@ -112,9 +111,8 @@ class ChainController:
         starts, signs = schemas.search_turn_draws(self._rng, n) if any_search else (_NO_TURN_STARTS, _NO_TURN_SIGNS)
         actions = np.empty((n, ACTION_LAYOUT.size), dtype=np.float32)
         controller_kernels.act(obs, ir_count, k, self.behaviour, self.follow, self.homeward, self.circle_sign,
-                               self.turn_steps,
-                               self.turn_sign, starts, signs, self._front_ir, self._ir_directions, constants,
-                               actions)
+                               self.turn_steps, self.turn_sign, starts, signs, self._front_ir, self._ir_directions,
+                               constants, actions)
         return actions
 
     def _constants(self) -> np.ndarray:
