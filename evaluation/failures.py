@@ -22,7 +22,6 @@ longest chain's reach and the number of competing nest-rooted chains. Nothing he
 from __future__ import annotations
 
 import math
-from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,9 +29,10 @@ import numpy as np
 import chainenv
 from chainenv.path import chain_links
 from evaluation.policies import Policy
+from evaluation.trial import BEHAVIOURS
 
 BREAK_CLASSES = ("tail left", "finished lost", "member left", "led changed", "gap edge", "link stretched", "other")
-CHAIN_BEHAVIOUR, EXPLORE_BEHAVIOUR, FINISHED_BEHAVIOUR = 2, 1, 3  # evaluation.trial.BEHAVIOURS order
+EXPLORE_BEHAVIOUR, CHAIN_BEHAVIOUR, FINISHED_BEHAVIOUR = (BEHAVIOURS.index(b) for b in ("explore", "chain", "finished"))
 CROWD_RADIUS = 0.45  # metres from the prey centre: within reach of a robot at the path's end (0.46 m)
 
 
@@ -68,9 +68,6 @@ class TrialFailures:
     @property
     def multi_chain_share(self) -> float:
         return self.multi_chain_steps / self.steps if self.steps else 0.0
-
-    def cause_counts(self) -> Counter:
-        return Counter(b.cause for b in self.breaks)
 
 
 class BreakRecorder:
@@ -120,10 +117,7 @@ def classify_break(before: chainenv.WorldState, after: chainenv.WorldState, path
             return "tail left"
         if behaviours_before[tail] == FINISHED_BEHAVIOUR and behaviours_after[tail] != FINISHED_BEHAVIOUR:
             return "finished lost"
-        members = list(path[:-1])
-        if np.any(behaviours_after[members] != behaviours_before[members]):
-            return "member left"
-        if behaviours_after[tail] != behaviours_before[tail]:
+        if np.any(behaviours_after[list(path)] != behaviours_before[list(path)]):
             return "member left"
     if np.any(after.leds[list(path)] != before.leds[list(path)]):
         return "led changed"

@@ -5,11 +5,10 @@ from __future__ import annotations
 import hashlib
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable
 
 import chainenv
 from evaluation.measures import ExplorationGrid, TolerantHold, behaviour_counts, chain_measures
