@@ -20,6 +20,7 @@ from evaluation.presets import PRESETS
 from evaluation.setups import Setup, parse_setup
 from evaluation.store import Store, StoreError
 from evaluation.sweep import Backend, SweepError, make_cells, run_sweep
+from policies.atomic import write_text_atomic
 from policies.config_options import SHORT_USAGE, HelpFormatter, add_set_option, overrides_from
 
 
@@ -290,9 +291,7 @@ def _paired(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
             parser.error(f"argument {name}: {getattr(args, name)} is not a file")
     text = markdown(args.before, args.after)
     if args.out:
-        tmp = args.out.with_name(args.out.name + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(args.out)
+        write_text_atomic(args.out, text)
     print(text, end="")
 
 

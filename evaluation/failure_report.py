@@ -22,6 +22,7 @@ from evaluation.measures import TOLERATED_BREAK as RESTORED_WITHIN
 from evaluation.policies import PolicySpec, resolve_spec
 from evaluation.setups import Setup
 from evaluation.trial import code_version, run_trial
+from policies.atomic import write_text_atomic
 
 
 def trace_trial(policy: PolicySpec, setup: Setup, seed: int, time_limit: float) -> dict:
@@ -71,11 +72,7 @@ def run_failures(policy: PolicySpec, setups: list[Setup], seeds: list[int], time
                 sink.flush()
     wanted = {_key(policy, s, seed, time_limit) for s in setups for seed in seeds}
     records = [r for r in read_records(lines) if r["key"] in wanted]
-    summary = out / "failures.md"
-    tmp = summary.with_suffix(".md.tmp")
-    tmp.write_text(summarise(records, policy, time_limit))
-    tmp.replace(summary)
-    return [lines, summary]
+    return [lines, write_text_atomic(out / "failures.md", summarise(records, policy, time_limit))]
 
 
 def read_records(path: Path) -> list[dict]:

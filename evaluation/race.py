@@ -24,6 +24,7 @@ from evaluation.store import Store
 from evaluation.sweep import Backend, Cell, make_cells, run_sweep
 from evaluation.engine import engine_version
 from evaluation.trial import code_version
+from policies.atomic import write_text_atomic
 
 Instance = tuple[Setup, int]
 
@@ -144,8 +145,4 @@ def candidate_label(spec: PolicySpec) -> str:
 
 def write_race(results: list[RaceResult], out: Path, time_limit: float, alpha: float) -> Path:
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "race.md"
-    tmp = path.with_suffix(".md.tmp")
-    tmp.write_text(markdown(results, time_limit, alpha))
-    tmp.replace(path)
-    return path
+    return write_text_atomic(out / "race.md", markdown(results, time_limit, alpha))
