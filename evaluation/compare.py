@@ -38,10 +38,11 @@ def run_compare(policies: list[PolicySpec], setups: list[Setup], seeds: list[int
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cells = make_cells(policies, setups, seeds, time_limit, config_overrides=config_overrides)
+    version = engine_version(engine)
     with Store(db or out / "compare.db") as store:
         run_sweep(cells, store, workers=workers, backend=backend, progress=progress, engine=engine)
-        by_key = {row["key"]: row for row in store.trials()}
-    table = _summarise(cells, by_key, engine_version(engine))
+        by_key = store.trials_by_key(cell.key(version).text for cell in cells)
+    table = _summarise(cells, by_key, version)
     markdown = write_text_atomic(out / "compare.md", _markdown(table, time_limit, config_overrides or {}))
     return _plot(table, out) + [markdown]
 

@@ -77,7 +77,7 @@ def race(name: str, candidates: list[PolicySpec], instances: list[Instance], sto
         cells = {(i, j): _cell(candidates[j], setup, seed, time_limit, config_overrides or {})
                  for i, (setup, seed) in enumerate(chunk, start) for j in alive}
         run_sweep(list(cells.values()), store, workers=workers, backend=backend, progress=False, engine=engine)
-        rows = {r["key"]: r for r in store.trials()}
+        rows = store.trials_by_key(cell.key(version).text for cell in cells.values())
         costs = np.full((len(chunk), len(candidates)), np.nan)
         for (i, j), cell in cells.items():
             row = rows.get(cell.key(version).text)

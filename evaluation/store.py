@@ -23,6 +23,7 @@ SCHEMA_VERSION = 2
 _ADDED_IN_2 = ("tolerant_success INTEGER", "tolerant_completion_time REAL")
 KEY_COLUMNS = ("policy", "params", "n_robots", "prey_distance", "seed", "policy_seed", "time_limit", "config",
                "code_version")
+KEYS_PER_QUERY = 500  # SQLite's limit on bound parameters is 999 in its oldest builds
 WALL_CLOCK_COLUMNS = ("id", "wall_time", "finished_at")
 """Columns that differ between two runs of the same cells."""
 
@@ -252,6 +253,16 @@ class Store:
         """Trial rows as dicts, in key order (stable across runs)."""
         sql = f"SELECT * FROM trials {('WHERE ' + where) if where else ''} ORDER BY key"
         return [dict(r) for r in self._db.execute(sql, tuple(params))]
+
+    def trials_by_key(self, keys: Iterable[str]) -> dict[str, dict[str, Any]]:
+        """The stored rows of these keys (key -> row; keys not stored are absent), read in batches of
+        `KEYS_PER_QUERY` so that a race's block never reads the whole DB."""
+        keys = list(dict.fromkeys(keys))
+        rows: dict[str, dict[str, Any]] = {}
+        for start in range(0, len(keys), KEYS_PER_QUERY):
+            batch = keys[start:start + KEYS_PER_QUERY]
+            rows.update((r["key"], r) for r in self.trials(f"key IN ({', '.join('?' * len(batch))})", batch))
+        return rows
 
     @_clear_errors
     def samples(self) -> list[dict[str, Any]]:

@@ -91,3 +91,16 @@ def test_a_version_1_file_is_upgraded_in_place_and_keeps_its_rows(tmp_path):
         assert (new["tolerant_success"], new["tolerant_completion_time"]) == (1, 3.0)
     with sqlite3.connect(old) as db:
         assert db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone() == ("2",)
+
+
+def test_rows_are_read_by_key_in_batches_and_missing_keys_are_absent(tmp_path, monkeypatch):
+    import evaluation.store as store_module
+
+    monkeypatch.setattr(store_module, "KEYS_PER_QUERY", 2)  # five keys: three queries
+    cells = make_cells([PolicySpec("random")], [Setup(3, None)], range(4), 30.0)
+    with Store(tmp_path / "r.db") as store:
+        for cell in cells:
+            store.add_result(cell.key("v1"), dataclasses.replace(RESULT, seed=cell.seed))
+        keys = [c.key("v1").text for c in cells[:3]] + ["not stored", cells[0].key("v1").text]
+        rows = store.trials_by_key(keys)
+    assert sorted(rows) == sorted(keys[:3]) and all(rows[k]["key"] == k for k in rows)
