@@ -3,11 +3,8 @@ engine's own results, a killed sweep resumes to the uninterrupted rows, engines 
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -18,7 +15,7 @@ from evaluation.compare import run_compare
 from evaluation.engine import engine_version, run_compiled, trial_of
 from evaluation.store import Store, StoreError
 from evaluation.sweep import SweepError, make_cells, run_sweep
-from tests.test_evaluation_sweep import count_ok, rows
+from tests.test_evaluation_sweep import count_ok, kill_sweep_mid_run, rows
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = PolicySpec("reference", {"p_explore_to_chain": 1.0, "p_chain_to_explore": 0.5})
@@ -53,14 +50,7 @@ def sweep_command(db):
 
 def test_a_killed_compiled_sweep_resumes_to_the_rows_of_an_uninterrupted_one(tmp_path):
     db = tmp_path / "killed.db"
-    sweep = subprocess.Popen(sweep_command(db), cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
-    while count_ok(db) < 32 and time.monotonic() < deadline and sweep.poll() is None:
-        time.sleep(0.05)
-    os.killpg(sweep.pid, signal.SIGKILL)  # the sweep and its pool workers
-    sweep.wait()
-    interrupted = count_ok(db)
+    interrupted = kill_sweep_mid_run(sweep_command(db), db, 32, 120)
     assert 32 <= interrupted < 256, "the kill should land mid-sweep"
     subprocess.run(sweep_command(db), cwd=ROOT, check=True, capture_output=True)
     assert count_ok(db) == 256

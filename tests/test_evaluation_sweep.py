@@ -81,16 +81,22 @@ def sweep_command(db):
             "--seeds", "0-11", "--time-limit", str(TIME_LIMIT), "--db", str(db), "--workers", "2", "--no-progress"]
 
 
-def test_resume_after_kill_9_gives_the_rows_of_an_uninterrupted_run(tmp_path):
-    db = tmp_path / "killed.db"
-    sweep = subprocess.Popen(sweep_command(db), cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
+def kill_sweep_mid_run(command: list[str], db: Path, stored: int, timeout: float) -> int:
+    """Start the sweep `command`, kill -9 it and its pool workers once `stored` trials are in `db` (or after
+    `timeout` seconds); returns the trials stored by then."""
+    sweep = subprocess.Popen(command, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
                              stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
-    while count_ok(db) < 3 and time.monotonic() < deadline and sweep.poll() is None:
+    deadline = time.monotonic() + timeout
+    while count_ok(db) < stored and time.monotonic() < deadline and sweep.poll() is None:
         time.sleep(0.05)
     os.killpg(sweep.pid, signal.SIGKILL)  # the sweep and its pool workers, for real
     sweep.wait()
-    interrupted = count_ok(db)
+    return count_ok(db)
+
+
+def test_resume_after_kill_9_gives_the_rows_of_an_uninterrupted_run(tmp_path):
+    db = tmp_path / "killed.db"
+    interrupted = kill_sweep_mid_run(sweep_command(db), db, 3, 60)
     assert 3 <= interrupted < 24, "the kill should land mid-sweep"
     subprocess.run(sweep_command(db), cwd=ROOT, check=True, capture_output=True)
     assert count_ok(db) == 24
