@@ -20,6 +20,7 @@ from evaluation.figures import save  # noqa: E402
 from evaluation.measures import TOLERATED_BREAK  # noqa: E402
 from evaluation.policies import PolicySpec  # noqa: E402
 from evaluation.setups import Setup  # noqa: E402
+from evaluation.paper import rate_text  # noqa: E402
 from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
 from evaluation.store import Store, config_json  # noqa: E402
 from evaluation.sweep import Backend, Cell, make_cells, run_sweep  # noqa: E402
@@ -65,7 +66,6 @@ def _summarise(cells: list[Cell], by_key: dict[str, dict], version: str) -> dict
     for entry in table.values():
         entry["rate"] = entry["successes"] / entry["n"] if entry["n"] else math.nan
         entry["rate_ci"] = wilson_interval(entry["successes"], entry["n"])
-        entry["tolerant_ci"] = wilson_interval(entry["tolerant"], entry["n"])
         entry["median"] = float(np.median(entry["times"])) if entry["times"] else math.nan
         entry["median_ci"] = bootstrap_median_interval(entry["times"])
     return table
@@ -79,12 +79,10 @@ def _markdown(table: dict[tuple[str, str], dict], time_limit: float, config_over
              f"| setup (N x D) | policy | trials | success | median completion (s) | failed cells | success, tolerant "
              f"path test (breaks <= {TOLERATED_BREAK:g} s ignored) |", "|---|---|---|---|---|---|---|"]
     for (policy, setup), e in sorted(table.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        lo, hi = e["rate_ci"]
-        rate = "—" if not e["n"] else f"{100 * e['rate']:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
+        rate = rate_text(e["successes"], e["n"])
         m_lo, m_hi = e["median_ci"]
         median = "—" if math.isnan(e["median"]) else f"{e['median']:,.0f} [{m_lo:,.0f}, {m_hi:,.0f}]"
-        t_lo, t_hi = e["tolerant_ci"]
-        tolerant = "—" if not e["n"] else f"{100 * e['tolerant'] / e['n']:.0f} % [{100 * t_lo:.0f}, {100 * t_hi:.0f}]"
+        tolerant = rate_text(e["tolerant"], e["n"])
         lines.append(f"| {setup} | {policy} | {e['n']} | {rate} | {median} | {e['failed']} | {tolerant} |")
     return "\n".join(lines) + "\n"
 

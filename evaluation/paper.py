@@ -157,15 +157,18 @@ def _partial(found: int, wanted: int) -> str:
 
 def format_rate(g: Group) -> str:
     """'97 % [91, 99]' — a success rate with its Wilson interval."""
-    return _rate_text(g.successes, g.n)
+    return rate_text(g.successes, g.n)
 
 
 def format_tolerant_rate(g: Group) -> str:
     """The success rate under the tolerant path test, or '—' where the trials were not measured so."""
-    return "—" if g.tolerant_successes is None else _rate_text(g.tolerant_successes, g.n)
+    return "—" if g.tolerant_successes is None else rate_text(g.tolerant_successes, g.n)
 
 
-def _rate_text(successes: int, n: int) -> str:
+def rate_text(successes: int, n: int) -> str:
+    """'97 % [91, 99]' from counts; '—' without trials."""
+    if n == 0:
+        return "—"
     lo, hi = wilson_interval(successes, n)
     rate = successes / n if n else math.nan
     return f"{100 * rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"

@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from evaluation.paper import format_seconds
+from evaluation.paper import format_seconds, rate_text
 from evaluation.policies import PolicySpec, resolve_spec
 from evaluation.setups import Setup, prob_label
-from evaluation.stats import friedman_survivors, wilson_interval
+from evaluation.stats import friedman_survivors
 from evaluation.store import Store
 from evaluation.sweep import Backend, Cell, make_cells, run_sweep
 from evaluation.engine import engine_version
@@ -122,9 +122,8 @@ def markdown(results: list[RaceResult], time_limit: float, alpha: float, top: in
         for rank, j in enumerate(r.ranking(), start=1):
             ran = r.costs[:, j][~np.isnan(r.costs[:, j])]
             times = ran[np.isfinite(ran)]
-            lo, hi = wilson_interval(len(times), len(ran))
             status = "alive" if j not in r.dropped_at else f"dropped after {r.dropped_at[j]}"
-            rate = f"{100 * len(times) / len(ran):.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]" if len(ran) else "—"
+            rate = rate_text(len(times), len(ran))
             median = format_seconds(float(np.median(times))) if len(times) else "—"
             mark = "**" if rank <= top and j not in r.dropped_at else ""
             label = f"{mark}{candidate_label(r.candidates[j])}{mark}"
