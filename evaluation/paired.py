@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from evaluation.failure_report import read_records
+from evaluation.stats import BOOTSTRAP_SEED
 
-RESAMPLES = 20_000
-GENERATOR_SEED = 0  # fixed, so that a comparison is the same every time it is made
+RESAMPLES = 20_000  # bootstrap draws and sign flips: more than a report's medians need, for p-values near 0.05
 
 
 def mcnemar_exact(only_before: int, only_after: int) -> float:
@@ -32,7 +32,7 @@ def mcnemar_exact(only_before: int, only_after: int) -> float:
 
 def paired_difference_interval(before: np.ndarray, after: np.ndarray) -> tuple[float, float]:
     """95 % percentile-bootstrap interval of mean(after) - mean(before), resampling seeds (pairs kept together)."""
-    rng = np.random.default_rng(GENERATOR_SEED)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
     picks = rng.integers(0, len(before), size=(RESAMPLES, len(before)))
     diffs = after[picks].mean(axis=1) - before[picks].mean(axis=1)
     lo, hi = np.percentile(diffs, [2.5, 97.5])
@@ -43,7 +43,7 @@ def sign_flip_p(differences: np.ndarray) -> float:
     """Two-sided paired permutation p of mean(differences) = 0, by random sign flips."""
     if len(differences) == 0:
         return 1.0
-    rng = np.random.default_rng(GENERATOR_SEED)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
     flips = rng.choice([-1.0, 1.0], size=(RESAMPLES, len(differences)))
     observed = abs(differences.mean())
     return float(np.mean(np.abs((flips * differences).mean(axis=1)) >= observed - 1e-12))
