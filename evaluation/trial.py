@@ -130,13 +130,13 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
             grid.update(env.world_state)
             if step in sample_steps:
                 samples.append(_sample(sample_steps[step], grid, env, policy))
-        tolerant.update(env.world_state.time, env.chain_analysis.has_path)
+        info = infos[env.possible_agents[0]]  # the same for every robot
+        tolerant.update(info["time"], info["path"])
         if not env.agents:
             break
         observations, _, terminations, _, infos = env.step(policy.act(observations))
         terminated = any(terminations.values())
         step += 1
-    info = infos[env.possible_agents[0]]
     return TrialResult(setup=setup, seed=seed, policy_seed=policy_seed, time_limit=time_limit, success=terminated,
                        completion_time=chainenv.reached(info["completion_time"]) if terminated else None,
                        first_path_time=chainenv.reached(info["first_path_time"]),
