@@ -32,6 +32,7 @@ from evaluation.policies import REFERENCE_DEFAULTS
 from evaluation.setups import TIME_LIMIT, Setup
 from evaluation.trial import Sample, TrialResult, _sample_steps, code_version, default_policy_seed
 from policies import ChainController, ControllerParams, schemas
+from policies.controller_kernels import CONSTANT_NAMES
 
 if TYPE_CHECKING:
     from evaluation.sweep import Cell
@@ -138,12 +139,12 @@ class _BatchRunner:
         self.steps_per_call = steps_per_call
         self.world = BatchWorld(config, size)
         n = config.n_robots
-        template = ChainController(layout=self.world.layout)
+        layout = self.world.layout
         self._controllers: dict[tuple, np.ndarray] = {}
         self.ctrl = (np.zeros((size, n), dtype=np.int64), np.zeros((size, n), dtype=np.int64),
                      np.zeros((size, n), dtype=np.bool_), np.zeros((size, n)), np.zeros((size, n), dtype=np.int64),
-                     np.zeros((size, n)), np.zeros((size, len(template._kernel_constants))),
-                     np.zeros((size, 4), dtype=np.uint64), template._front_ir, template._ir_directions)
+                     np.zeros((size, n)), np.zeros((size, len(CONSTANT_NAMES))),
+                     np.zeros((size, 4), dtype=np.uint64), layout.front_ir, layout.ir_directions)
         self.work = (np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n),
                      np.zeros((n, 6), dtype=np.float32), np.zeros((n, 2)))
         grid = ExplorationGrid(config)
