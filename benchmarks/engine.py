@@ -14,26 +14,27 @@
 
 from __future__ import annotations
 
-import math
 import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 from benchmarks.common import table
+from chainenv import ChainEnvConfig
 from benchmarks.memory import _rss_mb
 from evaluation.engine import EngineTrial, run_compiled
 from evaluation.policies import PolicySpec
-from evaluation.setups import PAPER_SETUPS, PARAMETER_GRID, TRIALS, Setup, best_pair_stand_in
+from evaluation.setups import PAPER_SETUPS, PARAMETER_GRID, TIME_LIMIT, TRIALS, Setup, best_pair_stand_in
 from evaluation.trial import run_trial
 from policies import PAPER_PAIR
+from policies.protocol import steps_for
 
 SETUP = Setup(10, 1.8)
 PAIR = PAPER_PAIR
 SEEDS = range(8)
 TRIAL_SECONDS = 1000.0
 COST_SECONDS = 500.0
-TRIAL_STEPS = math.ceil(10_000 / 0.12 - 1e-9)  # 83,334
+TRIAL_STEPS = steps_for(TIME_LIMIT, ChainEnvConfig().control_dt)  # 83,334
 REPEATS = 3
 BATCHES = 1000
 
