@@ -106,9 +106,15 @@ class BatchWorld:
 
     def reset_slot(self, b: int, seed: int, prey_distance: float | None) -> None:
         """Lay env b out as `ChainEnv.reset(seed=seed)` does for D = prey_distance; seed its noise stream."""
-        config = self.config_for(prey_distance)
         noise = stream_state(seed, NOISE_STREAM)
         layout_rng, _ = np.random.default_rng(seed).spawn(2)  # ChainEnv.reset: layout, then its own noise
+        self.lay_out(b, layout_rng, prey_distance, noise)
+
+    def lay_out(self, b: int, layout_rng: np.random.Generator, prey_distance: float | None,
+                noise: np.ndarray) -> None:
+        """Lay env b out from a layout stream as `ChainEnv.reset` does from its own (prey, poses, ranges, in
+        `World.random`'s order), with noise stream `noise`."""
+        config = self.config_for(prey_distance)
         prey = draw_prey_position(config, layout_rng)
         positions, headings = draw_robot_poses(config, prey, layout_rng)
         ranges = draw_ranges(config, layout_rng)

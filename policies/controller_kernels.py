@@ -86,16 +86,8 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
     successor_distance = c[SUCCESSOR_DISTANCE]
     any_search = False
     for i in range(obs.shape[0]):
-        sees_chain = False
-        nearest_chain = 0
-        best = np.inf
-        for colour in range(1, N_COLOURS):
-            if _sees(obs, i, ir_count, k, colour):
-                sees_chain = True
-                d = _nearest(obs, i, ir_count, k, colour, 2)
-                if d < best:
-                    best = d
-                    nearest_chain = colour
+        nearest_chain = nearest_chain_led(obs, i, ir_count, k)
+        sees_chain = nearest_chain != 0
         was = behaviour[i]
         if was == SEARCH:
             if sees_chain:
@@ -124,6 +116,21 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
                     homeward[i] = True
         any_search = any_search or behaviour[i] == SEARCH
     return any_search
+
+
+@_jit
+def nearest_chain_led(obs: np.ndarray, i: int, ir_count: int, k: int) -> int:
+    """LED value (1..3) of robot i's nearest chain-coloured blob in view, 0 if none (`Perception.nearest_chain_led`;
+    the first colour among equally near ones)."""
+    nearest_chain = 0
+    best = np.inf
+    for colour in range(1, N_COLOURS):
+        if _sees(obs, i, ir_count, k, colour):
+            d = _nearest(obs, i, ir_count, k, colour, 2)
+            if d < best:
+                best = d
+                nearest_chain = colour
+    return nearest_chain
 
 
 @_jit
@@ -189,21 +196,29 @@ def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: n
             x, y = _hold_chain(obs, i, ir_count, k, f, c)
         else:
             x, y = _finished(obs, i, ir_count, k, f, c)
-        avoid_x = 0.0
-        avoid_y = 0.0
-        for s in range(ir_count):
-            reading = np.float64(obs[i, s])
-            avoid_x += reading * ir_directions[s, 0]
-            avoid_y += reading * ir_directions[s, 1]
-        x = x + -c[AVOID_GAIN] * avoid_x
-        y = y + -c[AVOID_GAIN] * avoid_y
-        left, right = _to_wheels(x, y, c[STOP_BELOW], c[MAX_TURN], c[TURN_SATURATION])
-        actions[i, 0] = left
-        actions[i, 1] = right
-        for led in range(N_LEDS):
-            actions[i, 2 + led] = -1.0
         lit = b == CHAIN or b == FINISHED
-        actions[i, 2 + (_next_led(f) if lit else 0)] = 1.0
+        write_action(obs, i, ir_count, x, y, _next_led(f) if lit else 0, ir_directions, c, actions)
+
+
+@_jit
+def write_action(obs: np.ndarray, i: int, ir_count: int, x: float, y: float, led: int, ir_directions: np.ndarray,
+                 c: np.ndarray, actions: np.ndarray) -> None:
+    """Robot i's motion vector (x, y) plus collision avoidance (`schemas.collision_avoidance`), as wheel speeds
+    (`schemas.to_wheels`) and the LED into actions[i] (`layout.make_actions`)."""
+    avoid_x = 0.0
+    avoid_y = 0.0
+    for s in range(ir_count):
+        reading = np.float64(obs[i, s])
+        avoid_x += reading * ir_directions[s, 0]
+        avoid_y += reading * ir_directions[s, 1]
+    x = x + -c[AVOID_GAIN] * avoid_x
+    y = y + -c[AVOID_GAIN] * avoid_y
+    left, right = _to_wheels(x, y, c[STOP_BELOW], c[MAX_TURN], c[TURN_SATURATION])
+    actions[i, 0] = left
+    actions[i, 1] = right
+    for other in range(N_LEDS):
+        actions[i, 2 + other] = -1.0
+    actions[i, 2 + led] = 1.0
 
 
 @_jit

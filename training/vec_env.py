@@ -45,9 +45,7 @@ class ParallelVecEnv(VecEnv):
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Seed the next `reset()`: copy j gets `seed + j`; returns each slot's (its copy's) seed."""
-        if seed is None:
-            seed = int(np.random.randint(0, np.iinfo(np.uint32).max, dtype=np.uint32))
-        self._seeds = [seed + i // self.n_agents for i in range(self.num_envs)]
+        self._seeds = slot_seeds(seed, self.num_envs, self.n_agents)
         return self._seeds
 
     def reset(self) -> VecEnvObs:
@@ -86,13 +84,7 @@ class ParallelVecEnv(VecEnv):
             rewards[slots] = [reward[a] for a in self.agents]
             done = [terminated[a] or truncated[a] for a in self.agents]
             dones[slots] = done
-            for a, d in zip(self.agents, done):
-                slot_info = dict(info.get(a, {}))
-                slot_info["TimeLimit.truncated"] = bool(truncated[a] and not terminated[a])
-                if d:
-                    slot_info["terminal_observation"] = np.array(observations[a])
-                    slot_info["is_success"] = bool(terminated[a])
-                infos.append(slot_info)
+            infos += [slot_info(info.get(a, {}), terminated[a], truncated[a], observations[a]) for a in self.agents]
             if all(done):
                 observations, reset_infos = env.reset()
                 self._store(j, observations, reset_infos)
@@ -148,6 +140,25 @@ class ParallelVecEnv(VecEnv):
         """Whether each slot's copy is, or wraps (through `.env`), an instance of `wrapper_class`."""
         return self._per_slot({j: _is_wrapped(self.copies[j], wrapper_class)
                                for j in self._copy_indices(indices)}, indices)
+
+
+def slot_seeds(seed: int | None, num_envs: int, n_agents: int) -> list[int]:
+    """The seed of each slot for the next reset: env j (slots j n .. j n + n - 1) gets `seed + j`; None draws a
+    seed, as SB3's `VecEnv.seed`."""
+    if seed is None:
+        seed = int(np.random.randint(0, np.iinfo(np.uint32).max, dtype=np.uint32))
+    return [seed + i // n_agents for i in range(num_envs)]
+
+
+def slot_info(info: dict, terminated: bool, truncated: bool, observation: np.ndarray) -> dict[str, Any]:
+    """A slot's SB3 info after a step: a copy of the env's info with `TimeLimit.truncated` (a time-limit end, so PPO
+    bootstraps) and, where the episode ended, `terminal_observation` (a copy) and `is_success`."""
+    result = dict(info)
+    result["TimeLimit.truncated"] = bool(truncated and not terminated)
+    if terminated or truncated:
+        result["terminal_observation"] = np.array(observation)
+        result["is_success"] = bool(terminated)
+    return result
 
 
 def _is_wrapped(env: Any, wrapper_class: type) -> bool:
