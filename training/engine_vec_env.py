@@ -33,10 +33,6 @@ from policies.behaviour_wrapper import BehaviourActions
 from policies.learned import ACTION_LEVELS
 from training.vec_env import slot_info, slot_seeds
 
-PER_ENV_ATTRIBUTES = ("config", "max_cycles")
-"""`get_attr` names answered per env; any other name is this VecEnv's own attribute, the same for every slot."""
-
-
 class EngineVecEnv(VecEnv):
     """One env per config (one N; D may differ) in the compiled engine, as envs x N SB3 slots."""
 
@@ -125,8 +121,10 @@ class EngineVecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """Per slot: its env's `config` or `max_cycles`, or else this VecEnv's attribute (AttributeError if none)."""
-        if attr_name in PER_ENV_ATTRIBUTES:
-            return [getattr(self.batch.configs[b], attr_name) for b in self._envs(indices)]
+        if attr_name == "config":
+            return [self.batch.configs[b] for b in self._envs(indices)]
+        if attr_name == "max_cycles":
+            return [self.batch.configs[b].max_cycles for b in self._envs(indices)]
         value = getattr(self, attr_name)
         return [value] * len(self._envs(indices))
 
@@ -147,14 +145,15 @@ class EngineVecEnv(VecEnv):
 
 
 def _choices(actions: np.ndarray) -> np.ndarray:
-    """Behaviour-level actions as int64 primitives; a non-integral or non-finite value is refused, naming its slot
-    (the range is checked by `BatchBehaviours.step`)."""
+    """Behaviour-level actions (envs, N) as int64 primitives; a non-integral or non-finite value is refused, naming
+    its robot, env and slot (the range is checked by `BatchBehaviours.step`)."""
     if actions.dtype.kind in "iu":
         return actions
-    flat = actions.reshape(-1)
-    bad = np.flatnonzero(~np.isfinite(flat) | (flat != np.round(flat)))
-    if actions.dtype.kind != "f" or len(bad):
-        slot = int(bad[0]) if len(bad) else 0
-        raise ValueError(f"action of slot {slot} is {flat[slot]!r}: behaviour-level actions are primitives "
-                         "0..4 (integers)")
+    if actions.dtype.kind != "f":
+        raise ValueError(f"behaviour-level actions of dtype {actions.dtype}: expected integer primitives 0..4")
+    bad = np.argwhere(~np.isfinite(actions) | (actions != np.round(actions)))
+    if len(bad):
+        b, i = (int(v) for v in bad[0])
+        raise ValueError(f"action of robot_{i} in env {b} (slot {b * actions.shape[1] + i}) is "
+                         f"{float(actions[b, i])}: behaviour-level actions are integer primitives 0..4")
     return actions.astype(np.int64)

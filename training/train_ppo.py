@@ -2,6 +2,7 @@
 
     python -m training.train_ppo --robots 3 --distance 0.6 --total-steps 2000 --out runs/tiny
     python -m training.train_ppo --robots 10 --distance 0.6 1.2 --action-level behaviours --total-steps 2000000
+    python -m training.train_ppo --robots 10 --distance 0.6 --action-level behaviours --engine compiled
 
 Writes OUT/model.zip (loadable with `policies.learned.LearnedPolicy.load`), OUT/train_config.json,
 OUT/checkpoints/, TensorBoard logs in OUT/tb/ (`charts/success_rate`, `charts/completion_time`,
@@ -28,12 +29,14 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor
 
 import chainenv
+from evaluation.engine import ENGINES
 from policies.atomic import atomic_path, write_text_atomic
 from policies.behaviour_wrapper import BehaviourActions
 from policies.config_options import SHORT_USAGE, HelpFormatter, add_set_option, overrides_from
 from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card
 from policies.protocol import steps_for
 from training.callbacks import ChartsCallback, StopOnInterrupt, TqdmCallback
+from training.engine_vec_env import EngineVecEnv
 from training.vec_env import ParallelVecEnv
 
 EVAL_SEED_BASE = 1_000_000  # held-out evaluation seeds start here; training copies use seed .. seed + copies - 1
@@ -54,6 +57,9 @@ class TrainConfig:
     action_level: str = _arg("'wheels' (the env's Box(6) action) or 'behaviours' (Discrete(5) primitives)",
                              "wheels", choices=ACTION_LEVELS)
     decision_steps: int = _arg("behaviours: control steps each decision is held for (wheels: must be 1)", 1)
+    engine: str = _arg("'env': the PettingZoo env copies (pymunk, the physics of record); 'compiled': the batched "
+                       "compiled engine (training.engine_vec_env: the same spaces, rewards and conventions, its own "
+                       "validated contact model, several times faster; docs/guide.md)", "env", choices=ENGINES)
     frame_stack: int = _arg("observations of the last K decisions stacked as the policy's input (SB3 "
                             "VecFrameStack); 1 = the current one only", 1)
     reward: str = _arg("team reward scheme of the env", "sparse", choices=("sparse", "shaped"))
@@ -114,7 +120,14 @@ def env_factory(cfg: TrainConfig, distance: float) -> Callable[[], ParallelEnv]:
 
 
 def make_vec_env(cfg: TrainConfig, distance: float) -> VecEnv:
-    venv = VecMonitor(ParallelVecEnv(env_factory(cfg, distance), cfg.copies))
+    """The training VecEnv at nest-prey distance `distance`: `cfg.copies` envs on `cfg.engine`, under VecMonitor
+    (and VecFrameStack with --frame-stack > 1)."""
+    if cfg.engine == "compiled":
+        config = chainenv.make_config(**cfg.env_fields(distance))
+        base: VecEnv = EngineVecEnv([config] * cfg.copies, cfg.action_level, cfg.decision_steps)
+    else:
+        base = ParallelVecEnv(env_factory(cfg, distance), cfg.copies)
+    venv = VecMonitor(base)
     return VecFrameStack(venv, cfg.frame_stack) if cfg.frame_stack > 1 else venv
 
 
