@@ -37,6 +37,7 @@ from chainenv.world import draw_ranges
 _jit = numba.njit(cache=True, nogil=True)
 
 RUNNING, SUCCEEDED, TRUNCATED = 0, 1, 2  # an env's status after a step
+NOT_STARTED = -1  # the status of an env that was never reset
 REWARD_NAMES = ("path_step_reward", "success_bonus", "shaped", "shaping_scale", "shaping_gamma")
 PATH_STEP, BONUS, SHAPED, SCALE, GAMMA = range(5)  # positions in the reward parameters, REWARD_NAMES order
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk)
@@ -147,7 +148,7 @@ class BatchEnv:
                         np.array([math.nan if c.prey_distance is None else c.prey_distance for c in configs]),
                         np.array([c.max_cycles for c in configs], dtype=np.int64))
         self.rewards = np.zeros(self.size)  # (B,) of the last step
-        self.status = np.full(self.size, RUNNING, dtype=np.int64)  # (B,)
+        self.status = np.full(self.size, NOT_STARTED, dtype=np.int64)  # (B,)
         self.wheels = np.zeros((self.n_robots, 2))
         self._streams: list[np.random.Generator | None] = [None] * self.size  # each env's layout stream
 
@@ -201,13 +202,19 @@ class BatchEnv:
         """One control step of every env with actions (B, n, 6) (wheels clipped to [-1, 1], LED = argmax, as the
         env); returns (rewards (B,), status (B,)), views that the next step overwrites. Every env must be running."""
         matrix = self.check_actions(actions)
-        ended = np.flatnonzero(self.status != RUNNING)
-        if len(ended):
-            raise RuntimeError(f"env {int(ended[0])} has ended its episode; reset it before the next step")
+        self.check_running()
         w = self.world
         step_all(w.arrays, matrix, w.params, w.ir_offsets, w.high, w.obs, w.sense, w.physics, self.episode,
                  self.wheels, self.rewards, self.status)
         return self.rewards, self.status
+
+    def check_running(self) -> None:
+        """Refuse a step while some env is not running (never reset, or its episode has ended)."""
+        stopped = np.flatnonzero(self.status != RUNNING)
+        if len(stopped):
+            b = int(stopped[0])
+            why = "was never reset" if self.status[b] == NOT_STARTED else "has ended its episode"
+            raise RuntimeError(f"env {b} {why}; reset it before the next step")
 
     def infos(self) -> list[dict]:
         """Each env's info now, with `ChainEnv`'s keys and types (time, path, path_robots, path_since,

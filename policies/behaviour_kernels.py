@@ -190,9 +190,7 @@ class BatchBehaviours:
             raise ValueError(f"choice of robot_{i} in env {b} (slot {b * self.env.n_robots + i}) is "
                              f"{int(choices[b, i])}, not a primitive 0..{len(Primitive) - 1}")
         env = self.env
-        ended = np.flatnonzero(env.status != RUNNING)
-        if len(ended):
-            raise RuntimeError(f"env {int(ended[0])} has ended its episode; reset it before the next step")
+        env.check_running()
         w = env.world
         run_decisions(w.arrays, w.params, w.ir_offsets, w.high, w.obs, w.sense, w.physics, env.episode, env.wheels,
                       np.ascontiguousarray(choices, dtype=np.int64), self.memory, self.fixed, self.work,

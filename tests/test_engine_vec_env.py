@@ -257,6 +257,13 @@ def test_bad_construction_and_calls_are_refused_by_name(build, match):
         build()
 
 
+@pytest.mark.parametrize("level, decision_steps", LEVELS)
+def test_a_step_before_reset_is_refused(level, decision_steps):
+    venv = engine(level, decision_steps)
+    with pytest.raises(RuntimeError, match="env 0 was never reset"):
+        venv.step(random_actions(venv, np.random.default_rng(0)))
+
+
 def test_envs_of_several_prey_distances_share_one_batch():
     venv = EngineVecEnv([config(prey_distance=0.6), config(prey_distance=1.8)])
     venv.seed(0)
