@@ -4,8 +4,9 @@ wall time splits between the env (the vec-env's step and reset) and the learner 
 updates).
 
 The same hyperparameters as `results/run_training.sh` (N = 10, D = 0.6, 8 env copies), a short run per level and
-engine, one process, with one torch thread (the training default) and with torch's default of one per core; the
-ratio column is the engine's rate over the env path's at the same level and threads. Each engine is warmed up (one
+engine, one process, with one torch thread (the training default) and with torch's default of one per core, each
+the fastest of two interleaved runs; the ratio column is the engine's rate over the env path's at the same level
+and threads. Each engine is warmed up (one
 reset and step, so numba's compilation or cache load is not timed). Needs the `train` extra.
 """
 
@@ -26,6 +27,7 @@ LEVELS = {  # action level -> (its run_training.sh options, agent-decisions time
     "wheels": (dict(gamma=0.999, n_steps=256), 2 * 8 * 10 * 256),
     "behaviours": (dict(decision_steps=8, gamma=0.99, ent_coef=0.01, n_steps=128), 2 * 8 * 10 * 128),
 }
+REPEATS = 2  # runs per engine, interleaved (env, compiled, env, compiled); the fastest is reported
 
 
 
@@ -73,7 +75,8 @@ def run() -> str:
     rows = []
     for level in LEVELS:
         for threads in dict.fromkeys((1, os.cpu_count() or 1)):
-            rates = {engine: measure(level, engine, threads) for engine in ENGINES}
+            runs = [(engine, measure(level, engine, threads)) for _ in range(REPEATS) for engine in ENGINES]
+            rates = {engine: max(r for e, r in runs if e == engine) for engine in ENGINES}  # the fastest run
             for engine, (decisions, steps, env_share) in rates.items():
                 rows.append([level, engine, threads, LEVELS[level][0].get("decision_steps", 1), decisions, steps,
                              f"{env_share:.0%}", f"{1 - env_share:.0%}", f"{decisions / rates['env'][0]:.2f}"])
@@ -81,7 +84,8 @@ def run() -> str:
             "decision_steps control steps. env = ParallelVecEnv over pymunk env copies; compiled = EngineVecEnv "
             "(python -m training.train_ppo --engine compiled). learner = everything in learn() outside the env: "
             "forward passes while collecting, PPO's epochs, logging. ratio = agent-decisions/s over the env path's "
-            "at the same level and threads. torch's default is one thread per core; one process alone gains little "
+            "at the same level and threads; it cannot exceed 1 / the env path's learner share (the part of the "
+            "time that no env removes). torch's default is one thread per core; one process alone gains little "
             "from it, and several processes side by side then oversubscribe the cores (see docs/learning.md).\n")
     return table("Training throughput, shared PPO, (N, D) = (10, 0.6), 8 copies",
                  ["action level", "engine", "torch threads", "control steps per decision", "agent-decisions/s",
