@@ -15,6 +15,8 @@ seeds alone, and its draws differ from the numpy executor's.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numba
 import numpy as np
 
@@ -40,8 +42,7 @@ DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, batch_env, ck)
 def executor_constants() -> np.ndarray:
     """The controller kernels' constants (`controller_kernels.CONSTANT_NAMES`) with the primitives' distances and
     gains (`PRIMITIVE_PARAMS`); the transition probabilities in it are unused."""
-    params = {name: getattr(PRIMITIVE_PARAMS, name) for name in PRIMITIVE_PARAMS.__dataclass_fields__}
-    return ChainController(**params)._kernel_constants
+    return ChainController(**dataclasses.asdict(PRIMITIVE_PARAMS))._kernel_constants
 
 
 def _build(digest: int) -> None:
