@@ -23,6 +23,7 @@ import numpy as np
 from chainenv import layout as _layout
 
 _jit = numba.njit(cache=True, nogil=True)
+_inlined = numba.njit(cache=True, nogil=True, inline="always")  # a helper shared by two kernels, inlined in both
 
 SEARCH, EXPLORE, CHAIN, FINISHED = 0, 1, 2, 3  # `controller.Behaviour`
 RED, BLUE, YELLOW = 0, 1, 3  # camera colours; blue, green, yellow are also their LED values (OFF = 0)
@@ -118,7 +119,7 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
     return any_search
 
 
-@_jit
+@_inlined
 def nearest_chain_led(obs: np.ndarray, i: int, ir_count: int, k: int) -> int:
     """LED value (1..3) of robot i's nearest chain-coloured blob in view, 0 if none (`Perception.nearest_chain_led`;
     the first colour among equally near ones)."""
@@ -200,7 +201,7 @@ def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: n
         write_action(obs, i, ir_count, x, y, _next_led(f) if lit else 0, ir_directions, c, actions)
 
 
-@_jit
+@_inlined
 def write_action(obs: np.ndarray, i: int, ir_count: int, x: float, y: float, led: int, ir_directions: np.ndarray,
                  c: np.ndarray, actions: np.ndarray) -> None:
     """Robot i's motion vector (x, y) plus collision avoidance (`schemas.collision_avoidance`), as wheel speeds
