@@ -17,6 +17,7 @@ import chainenv  # noqa: E402
 from chainenv import Scene, make_action  # noqa: E402
 from chainenv.env import ChainEnv  # noqa: E402
 from policies.behaviour_wrapper import BehaviourActions, Primitive  # noqa: E402
+from policies.learned import LearnedPolicy  # noqa: E402
 from training import train_ppo  # noqa: E402
 from training.engine_vec_env import EngineVecEnv  # noqa: E402
 from training.vec_env import ParallelVecEnv  # noqa: E402
@@ -288,7 +289,7 @@ def test_train_ppo_trains_on_the_compiled_engine(tmp_path):
     out = tmp_path / "run"
     assert train_ppo.main(["--robots", "3", "--distance", "0.6", "--copies", "2", "--n-steps", "32",
                            "--batch-size", "64", "--n-epochs", "1", "--episode-time", "6", "--total-steps", "400",
-                           "--action-level", "behaviours", "--decision-steps", "2", "--engine", "compiled",
-                           "--no-progress", "--out", str(out)]) == 0
-    assert (out / "model.zip").is_file()
+                           "--action-level", "behaviours", "--decision-steps", "2", "--frame-stack", "2",
+                           "--engine", "compiled", "--no-progress", "--out", str(out)]) == 0
+    assert LearnedPolicy.load(out / "model.zip").card.frame_stack == 2
     assert '"engine": "compiled"' in (out / "train_config.json").read_text()
