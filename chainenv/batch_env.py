@@ -4,7 +4,7 @@
 b out as `ChainEnv.reset(seed=...)` does, later resets continue the env's own layout stream as `ChainEnv.reset()`
 does; `step(actions)` advances every env by one control step in one compiled call (the actions' split, physics,
 the path test and success, the team reward of `chainenv.reward`, sparse or shaped, and the next observation) and
-returns the rewards and each env's status (running, succeeded, truncated); `infos(b)` gives the env's info dict. An
+returns the rewards and each env's status (running, succeeded, truncated); `infos()` gives each env's info dict. An
 env that ends stays as it ended (its observation is the terminal one) until it is reset.
 
 The physics is the engine's own contact model (docs/engine-validation.md): contact-free motion is pymunk's to
