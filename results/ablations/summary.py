@@ -1,4 +1,4 @@
-"""Paired summary of results/run_ablations.sh: each ablation against the calibrated controller on the same seeds.
+"""Paired summary of results/run_ablations.sh and run_nest_look.sh: each against the calibrated controller, same seeds.
 
     .venv/bin/python results/ablations/summary.py
 """
@@ -13,6 +13,8 @@ ABLATIONS = (
     ("literal_join", "Explore -> Chain (ii) literal: join the moment the prey is in view (`prey_join_distance` = 0)"),
     ("finished_stays", "no Finished -> Search: a finished robot that lost its previous neighbour stays"),
     ("folded_stay", "folded members stay"),
+    ("nest_look", "a reading, not a departure: an explorer that has just found the nest passes round it for 80 steps "
+                  "before it may start a chain (`results/run_nest_look.sh`)"),
 )
 
 
