@@ -91,7 +91,7 @@ class BatchWorld:
                       np.zeros((n, n_colours, k)), np.zeros((n, n_colours, k)), np.zeros(n * (n_ir + 2 * (n + 2))),
                       np.zeros(n * (n_ir + 2 * n_colours * k), dtype=np.int64),
                       np.stack([np.cos(self.ir_offsets), np.sin(self.ir_offsets)], axis=1))
-        self.physics = (np.zeros((bk.CONTACTS_PER_ROBOT * n, 8)), np.zeros((n, 5)), np.zeros(n), np.zeros(n),
+        self.physics = (np.zeros((bk.CONTACTS_PER_ROBOT * n, 8)), np.zeros((n, 8)), np.zeros(n), np.zeros(n),
                         np.zeros((n, n), dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros((n, 2)))
 
     def field(self, name: str) -> np.ndarray:

@@ -224,13 +224,19 @@ def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
     cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond."""
     if turn == 0.0:
         return
-    if abs(turn) < 0.05:
+    if turn == forces[i, 5]:  # the same turn as robot i's last rotation: the same cosine and sine
+        c = forces[i, 6]
+        s = forces[i, 7]
+    elif abs(turn) < 0.05:
         t2 = turn * turn
         c = 1.0 - t2 / 2 * (1.0 - t2 / 12 * (1.0 - t2 / 30 * (1.0 - t2 / 56)))
         s = turn * (1.0 - t2 / 6 * (1.0 - t2 / 20 * (1.0 - t2 / 42 * (1.0 - t2 / 72))))
     else:
         c = math.cos(turn)
         s = math.sin(turn)
+    forces[i, 5] = turn
+    forces[i, 6] = c
+    forces[i, 7] = s
     cos_h = forces[i, 3]
     sin_h = forces[i, 4]
     forces[i, 3] = cos_h * c - sin_h * s
@@ -242,7 +248,8 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
             impulses: np.ndarray, pairs: np.ndarray, n_pairs: int, prey: np.ndarray, has_prey: bool,
             forward: np.ndarray, target_spin: np.ndarray, p: np.ndarray, phys: tuple) -> int:
     """One physics step of one env: drive forces, position update, contacts, velocity update, impulse solver.
-    forces (n, 5): fx, fy, torque (written here) and the heading's cosine and sine (kept up to date here).
+    forces (n, 8): fx, fy, torque (written here), the heading's cosine and sine (kept up to date here) and the last
+    rotation's turn, cosine and sine (`_rotate`).
 
     pairs[:n_pairs] are the contacts of the last sub-step (their impulses are kept in `impulses` for the warm
     start); returns the number of this sub-step's contacts, now in pairs. phys: `physics_step`'s work arrays."""
@@ -313,7 +320,7 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
 def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, phys: tuple) -> None:
     """One control step of env b's physics: wheels (n, 2) in [-1, 1] as `World.step`, then the clock.
 
-    phys: work arrays shared by the batch's envs (`BatchWorld.physics`): contacts (9 n, 8), forces (n, 5), forward
+    phys: work arrays shared by the batch's envs (`BatchWorld.physics`): contacts (9 n, 8), forces (n, 8), forward
     and target spin (n,), the neighbour lists (n, n) and their lengths (n,), where they were built (n, 2)."""
     _, forces, forward, target_spin, neighbours, n_neighbours, built_at = phys
     pos, head, vel, spin, bias, impulses, pairs = w[0][b], w[1][b], w[2][b], w[3][b], w[4][b], w[9][b], w[10][b]
