@@ -32,6 +32,7 @@ from chainenv import kernels
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # no zero-division checks: every divisor is
 # positive (dt, masses, wheel base) or tested first (distances)
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 def source_digest(*modules: ModuleType) -> int:
@@ -243,7 +244,7 @@ def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
     forces[i, 4] = sin_h * c + cos_h * s
 
 
-@_jit
+@_inline
 def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray, bias: np.ndarray,
             impulses: np.ndarray, pairs: np.ndarray, n_pairs: int, prey: np.ndarray, has_prey: bool,
             forward: np.ndarray, target_spin: np.ndarray, p: np.ndarray, phys: tuple) -> int:
@@ -385,10 +386,12 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
         kernels.assemble_observation(ir_clean, head, leds, counts, atan, sel_emitter, sel_distance, normals,
                                      p[IR_NOISE], p[BEARING_NOISE], p[DISTANCE_NOISE], p[PRECISE], p[COARSE_BIN],
                                      obs)
-        for i in range(n):  # sensors._within_reporting_limit
-            for f in range(obs.shape[1]):
-                if obs[i, f] > high[f]:
-                    obs[i, f] = high[f]
+        for i in range(n):  # sensors._within_reporting_limit, on the distances (`observation_bounds`: every
+            for c in range(sel_emitter.shape[1]):  # other element's high is 1, which it never exceeds)
+                for q in range(sel_emitter.shape[2]):
+                    f = n_ir + (c * sel_emitter.shape[2] + q) * kernels.BLOB_FIELDS + 2
+                    if obs[i, f] > high[f]:
+                        obs[i, f] = high[f]
 
     @_jit
     def track_path(w: tuple, b: int, p: np.ndarray) -> bool:
@@ -433,7 +436,7 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
             for f in range(actions.shape[1]):
                 if not np.isfinite(actions[i, f]):
                     return False
-        kernels.split_actions(actions.astype(np.float64), wheels, leds)
+        kernels.split_actions(actions, wheels, leds)  # float32 compares and clips as its float64 copy would
         return True
 
     return observe, track_path, split_actions

@@ -153,7 +153,9 @@ def ir_activations(positions: np.ndarray, headings: np.ndarray, prey: np.ndarray
     """Noise-free IR activations (n, ir_count), as `sensors.ir_activation(sensors.ir_distances(...))`.
 
     A robot with no round body within culling distance and every wall farther than its rim + reach reads 0 on all
-    sensors without casting its rays: every ray then ends at the reach (t = ir_range, activation exactly 0).
+    sensors without casting its rays: every ray then ends at the reach (t = ir_range, activation exactly 0). Rays
+    of a robot whose centre is that far from every wall skip the walls (each hit would lie beyond the reach), and
+    a ray that ends at the reach reads 0 without the division: the same bits as the reference, cheaper.
     offset_directions (ir_count, 2), the cosines and sines of ir_offsets, makes the rays' directions rotations of
     them by the heading: about half the work, equal to the reference only to rounding (the batch engine's choice;
     the env passes None, the reference's cos and sin of heading + offset).
@@ -189,13 +191,18 @@ def ir_activations(positions: np.ndarray, headings: np.ndarray, prey: np.ndarray
                 continue
             gx = px - cx[j]
             gy = py - cy[j]
-            if np.sqrt(gx * gx + gy * gy) < r + reach + rad[j]:
+            gap_sq = gx * gx + gy * gy
+            cull = r + reach + rad[j]
+            if gap_sq > cull * cull * (1.0 + 1e-9):  # beyond by a margin far above rounding: no sqrt needed
+                continue
+            if np.sqrt(gap_sq) < cull:
                 near[n_near] = j
                 n_near += 1
         if n_near == 0 and abs(px) < clear_of_walls and abs(py) < clear_of_walls:
             for s in range(n_ir):
                 clean[i, s] = 0.0
             continue
+        near_walls = not (abs(px) < clear_of_walls and abs(py) < clear_of_walls)  # else every wall hit > reach
         cos_heading = np.cos(headings[i])
         sin_heading = np.sin(headings[i])
         for s in range(n_ir):
@@ -211,7 +218,7 @@ def ir_activations(positions: np.ndarray, headings: np.ndarray, prey: np.ndarray
             ox = px + r * ux
             oy = py + r * uy
             t = reach
-            for axis in range(2):  # walls: inner faces at +-half_size
+            for axis in range(2 if near_walls else 0):  # walls: inner faces at +-half_size
                 o = ox if axis == 0 else oy
                 u = ux if axis == 0 else uy
                 if u > 0:
@@ -240,8 +247,9 @@ def ir_activations(positions: np.ndarray, headings: np.ndarray, prey: np.ndarray
                     hit = np.inf
                 if hit < t:
                     t = hit
-            if reach < t:
-                t = reach
+            if t >= reach:  # nothing within reach (t starts at the reach): 1 - reach / reach = 0 exactly
+                clean[i, s] = 0.0
+                continue
             a = 1.0 - t / reach
             if a < 0.0:
                 a = 0.0
@@ -394,9 +402,16 @@ def chain_search(positions: np.ndarray, leds: np.ndarray, ranges: np.ndarray, pr
                 li = leds[i]
                 if leds[j] != li % 3 + 1:
                     continue
-                if not np.hypot(positions[i, 0] - positions[j, 0], positions[i, 1] - positions[j, 1]) <= ranges[i, leds[j]]:
+                dx = positions[i, 0] - positions[j, 0]
+                dy = positions[i, 1] - positions[j, 1]
+                reach = min(ranges[i, leds[j]], ranges[j, li])
+                if dx * dx + dy * dy > reach * reach * (1.0 + 1e-9):  # beyond by a margin far above rounding
                     continue
-                if not np.hypot(positions[j, 0] - positions[i, 0], positions[j, 1] - positions[i, 1]) <= ranges[j, li]:
+                # one hypot for both directions: j - i is exactly -(i - j), and hypot ignores the signs
+                d = np.hypot(dx, dy)
+                if not d <= ranges[i, leds[j]]:
+                    continue
+                if not d <= ranges[j, li]:
                     continue
                 reached[j] = True
                 parents[j] = i

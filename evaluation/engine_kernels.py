@@ -60,9 +60,9 @@ def _build(digest: int) -> None:
     def _measure(w: tuple, b: int, ctrl: tuple, meas: tuple) -> None:
         """Mark the explored cells and, at a requested step, record a sample (`SAMPLE_FIELDS`)."""
         _ = digest
-        on, grid, geometry, sample_steps, n_samples, samples = meas
-        if not on[b]:
+        if not meas[0][b]:  # before unpacking the tuple: most trials take no samples
             return
+        _, grid, geometry, sample_steps, n_samples, samples = meas
         _mark_explored(w, b, grid[b], geometry[0], geometry[1])
         k = n_samples[b]
         if k >= sample_steps.shape[1] or sample_steps[b, k] != w[14][b]:
