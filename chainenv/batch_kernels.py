@@ -351,9 +351,10 @@ def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, phys: tupl
 def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path, split_actions
     @_jit
     def observe(w: tuple, b: int, p: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray,
-                sense: tuple) -> None:
+                sense: tuple, bearings: int = -1) -> None:
         """Env b's observation (n, size) float32, as `sensors.observe` (IR, K nearest blobs, own LED), noise
-        from b's stream where a reading uses it."""
+        from b's stream where a reading uses it. bearings >= 0: only the first `bearings` blob records per colour
+        get their bearing (`kernels.assemble_observation`); the noise drawn is the same."""
         _ = digest  # keys the cache on the callees' sources
         ir_clean, counts, sel_dx, sel_dy, sel_emitter, sel_distance, atan, normals, needed, offset_directions = sense
         pos, head, ranges, prey, has_prey, leds = w[0][b], w[1][b], w[5][b], w[6][b], w[7][b], w[8][b]
@@ -374,7 +375,8 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
                 for q in range(sel_emitter.shape[2]):
                     j = sel_emitter[i, c, q]
                     if j >= 0:
-                        atan[i, c, q] = math.atan2(sel_dy[i, c, q], sel_dx[i, c, q])
+                        if bearings < 0 or q < bearings:
+                            atan[i, c, q] = math.atan2(sel_dy[i, c, q], sel_dx[i, c, q])
                         needed[count] = bearing_at[c] + i * m + j
                         needed[count + 1] = distance_at[c] + i * m + j
                         count += 2
@@ -385,7 +387,7 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
                 normals[needed[k + 1]] = z2
         kernels.assemble_observation(ir_clean, head, leds, counts, atan, sel_emitter, sel_distance, normals,
                                      p[IR_NOISE], p[BEARING_NOISE], p[DISTANCE_NOISE], p[PRECISE], p[COARSE_BIN],
-                                     obs)
+                                     obs, bearings)
         for i in range(n):  # sensors._within_reporting_limit, on the distances (`observation_bounds`: every
             for c in range(sel_emitter.shape[1]):  # other element's high is 1, which it never exceeds)
                 for q in range(sel_emitter.shape[2]):

@@ -319,11 +319,13 @@ def select_blobs(positions: np.ndarray, leds: np.ndarray, ranges: np.ndarray, pr
 def assemble_observation(ir_clean: np.ndarray, headings: np.ndarray, leds: np.ndarray, counts: np.ndarray,
                          atan: np.ndarray, sel_emitter: np.ndarray, sel_distance: np.ndarray, normals: np.ndarray,
                          ir_noise: float, bearing_noise: float, distance_noise: float, precise: float,
-                         bin_width: float, obs: np.ndarray) -> None:
+                         bin_width: float, obs: np.ndarray, bearings: int = -1) -> None:
     """Noisy IR readings, blob records and own-LED one-hot, written into obs (n, size) float32 (all of it).
 
     atan: (n, 4, K) numpy's arctan2 of the selected offsets; normals: the flat standard-normal draw, scaled here as
-    numpy's `normal(0.0, scale)` does (0.0 + scale * z).
+    numpy's `normal(0.0, scale)` does (0.0 + scale * z). bearings >= 0 writes the bearing's cosine and sine of only
+    the first `bearings` records per colour and leaves the others' 0 (for a reader that needs no more; the batch
+    engine's reference controller); -1, the env's, writes all.
     """
     n, n_ir = ir_clean.shape
     k = sel_emitter.shape[2]
@@ -357,8 +359,9 @@ def assemble_observation(ir_clean: np.ndarray, headings: np.ndarray, leds: np.nd
                     bins = np.floor((measured - precise) / bin_width)
                     measured = precise + (bins + 0.5) * bin_width
                 at = base + q * BLOB_FIELDS
-                obs[i, at] = np.cos(bearing)
-                obs[i, at + 1] = np.sin(bearing)
+                if bearings < 0 or q < bearings:
+                    obs[i, at] = np.cos(bearing)
+                    obs[i, at + 1] = np.sin(bearing)
                 obs[i, at + 2] = measured
                 obs[i, at + 3] = 1.0
 

@@ -28,6 +28,7 @@ SAMPLE_FIELDS = ("exploration", "chain_robots", "chain_reach", "n_chains", "n_se
                  "n_finished")
 SEARCH = ck.SEARCH
 N_LEDS, N_COLOURS, BLOB_FIELDS = ck.N_LEDS, ck.N_COLOURS, ck.BLOB_FIELDS
+CONTROLLER_BEARINGS = 1  # the controller reads the bearing of each colour's nearest blob only (`ck._nearest`)
 TURN_LOW, TURN_HIGH = 3, 15  # schemas.SEARCH_TURN_STEPS, restated for the cache (checked in evaluation.engine)
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, ck)
 
@@ -101,7 +102,7 @@ def _build(digest: int) -> None:
             turn_sign[i] = 1.0
         bk.track_path(w, b, params)
         _measure(w, b, ctrl, meas)
-        bk.observe(w, b, params, ir_offsets, high, obs[b], sense)
+        bk.observe(w, b, params, ir_offsets, high, obs[b], sense, CONTROLLER_BEARINGS)
 
     @_jit
     def controller_transition(o: np.ndarray, b: int, ctrl: tuple, join: np.ndarray, leave: np.ndarray) -> bool:
@@ -154,7 +155,7 @@ def _build(digest: int) -> None:
             return SUCCEEDED
         if w[14][b] >= max_steps[b]:
             return TRUNCATED
-        bk.observe(w, b, params, ir_offsets, high, o, sense)
+        bk.observe(w, b, params, ir_offsets, high, o, sense, CONTROLLER_BEARINGS)
         return RUNNING
 
     @_jit

@@ -11,6 +11,8 @@ import chainenv
 from chainenv import batch_kernels as bk
 from chainenv.batch import BatchWorld, stream_state
 from chainenv.env import ChainEnv
+from chainenv.layout import BLOB_DISTANCE, BLOB_FIELDS, CAMERA_COLOURS
+from chainenv.sensors import layout_for, observation_bounds
 from chainenv.world import COLLISION_SLOP
 from evaluation.engine_physics import crowd, free_motion
 
@@ -91,3 +93,15 @@ def test_a_start_of_another_n_is_refused_naming_the_batchs_n():
     batch = BatchWorld(chainenv.make_config(n_robots=10), 2)
     with pytest.raises(ValueError, match="positions.*N = 10"):
         batch.place(0, np.zeros((5, 2)), np.zeros(5), np.zeros((5, 4)), None, np.ones(4, dtype=np.uint64))
+
+
+def test_only_the_blob_distances_can_exceed_the_reporting_limit():
+    """The engine clips only the distances to the observation's high (`batch_kernels.observe`): every other
+    element's high is 1, which IR readings (clipped), cosines, sines, validity flags and the LED one-hot never pass."""
+    config = chainenv.make_config(blobs_per_colour=3)
+    layout = layout_for(config)
+    high = observation_bounds(config)[1]
+    distances = np.zeros(layout.size, dtype=bool)
+    for colour in CAMERA_COLOURS:
+        distances[layout.blobs(colour).start + BLOB_DISTANCE:layout.blobs(colour).stop:BLOB_FIELDS] = True
+    assert distances.sum() == 4 * 3 and np.all(high[~distances] == 1.0) and np.all(high[distances] > 1.0)

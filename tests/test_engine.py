@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import chainenv
+from chainenv import batch_kernels as bk
 from chainenv import kernels
 from evaluation import engine_kernels as ek
 from evaluation.engine import EngineTrial, _BatchRunner, run_compiled
@@ -65,6 +66,56 @@ def test_the_engines_controller_step_is_chaincontrollers(fields, seed, p):
         if not env.agents:
             break
     assert behaviours >= {0, 1, 2}
+
+
+def test_the_controllers_observation_differs_from_the_full_one_only_where_the_controller_does_not_read():
+    """The engine observes with bearings only for each colour's nearest blob (`CONTROLLER_BEARINGS`): the same
+    noise drawn, every other element the same bits, and the controller's actions and memory the same from both."""
+    config = chainenv.make_config(n_robots=20, prey_distance=None)
+    runner = _BatchRunner(config, 3, 1)
+    trials = [EngineTrial(Setup(20, 1.2), seed, 0.5, 2.0**-6) for seed in range(3)]
+    runner.run([(0, dataclasses.replace(trials[0], time_limit=0.12))])  # sizes the measures' arrays
+    for b, trial in enumerate(trials):
+        runner._start(b, trial)
+    w = runner.world
+    k, n_ir = config.blobs_per_colour, config.ir_count
+    records = w.obs.shape[2] - n_ir - kernels.N_LEDS
+    bearing = np.zeros(w.obs.shape[2], dtype=bool)  # the cos and sin elements of records beyond the first
+    for colour in range(kernels.N_COLOURS):
+        for q in range(ek.CONTROLLER_BEARINGS, k):
+            at = n_ir + (colour * k + q) * kernels.BLOB_FIELDS
+            bearing[at:at + 2] = True
+    assert records == kernels.N_COLOURS * k * kernels.BLOB_FIELDS and bearing.sum() == 2 * 4 * (k - 1)
+    rng = w.field("rng")
+    further = 0
+    for _ in range(12):
+        ek.run(w.arrays, w.params, w.ir_offsets, w.high, w.obs, w.sense, w.physics, runner.ctrl, runner.meas,
+               runner.work, runner.status, runner.max_steps, 50)
+        for b in range(3):
+            start = rng[b].copy()
+            full = np.zeros_like(w.obs[b])
+            bk.observe(w.arrays, b, w.params, w.ir_offsets, w.high, full, w.sense)
+            after_full = rng[b].copy()
+            rng[b] = start
+            reduced = np.zeros_like(w.obs[b])
+            bk.observe(w.arrays, b, w.params, w.ir_offsets, w.high, reduced, w.sense, ek.CONTROLLER_BEARINGS)
+            np.testing.assert_array_equal(rng[b], after_full)
+            np.testing.assert_array_equal(reduced[:, ~bearing].view(np.uint32), full[:, ~bearing].view(np.uint32))
+            further += int(np.count_nonzero(full[:, bearing]))
+            actions = []
+            for o in (full, reduced):
+                ctrl = tuple(a.copy() for a in runner.ctrl)
+                draws = np.random.default_rng(b)
+                n = o.shape[0]
+                starts, signs = draws.integers(3, 15, n), draws.choice([-1.0, 1.0], n)
+                ek.controller_transition(o, b, ctrl, draws.random(n), draws.random(n))
+                out = np.zeros((n, 6), dtype=np.float32)
+                ek.controller_act(o, b, ctrl, starts, signs, out, np.zeros((n, 2)), np.zeros(n, dtype=np.int64))
+                actions.append((out, [c[b] for c in ctrl[:6]]))
+            np.testing.assert_array_equal(actions[0][0], actions[1][0])
+            for got, expected in zip(actions[1][1], actions[0][1]):
+                np.testing.assert_array_equal(got, expected)
+    assert further > 100  # the full observation had bearings there: the states are crowded enough to test it
 
 
 TRIALS = [EngineTrial(Setup(5, 0.6), 3, 1.0, 0.5, time_limit=90.0, sample_times=(0.0, 30.0, 90.0)),
