@@ -317,7 +317,7 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
     return count
 
 
-@_jit
+@_inline
 def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, phys: tuple) -> None:
     """One control step of env b's physics: wheels (n, 2) in [-1, 1] as `World.step`, then the clock.
 
@@ -349,7 +349,7 @@ def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, phys: tupl
 
 
 def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path, split_actions
-    @_jit
+    @_inline
     def observe(w: tuple, b: int, p: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray,
                 sense: tuple, bearings: int = -1) -> None:
         """Env b's observation (n, size) float32, as `sensors.observe` (IR, K nearest blobs, own LED), noise
@@ -395,7 +395,7 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
                     if obs[i, f] > high[f]:
                         obs[i, f] = high[f]
 
-    @_jit
+    @_inline
     def track_path(w: tuple, b: int, p: np.ndarray) -> bool:
         """The chain search on env b and its success bookkeeping; True once a path has held for the hold time.
 

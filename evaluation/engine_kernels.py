@@ -22,6 +22,7 @@ from chainenv import kernels
 from policies import controller_kernels as ck
 
 _jit = numba.njit(cache=True, nogil=True)
+_inline = numba.njit(cache=True, nogil=True, inline="always")
 
 EMPTY, RUNNING, SUCCEEDED, TRUNCATED = 0, 1, 2, 3  # slot status
 SAMPLE_FIELDS = ("exploration", "chain_robots", "chain_reach", "n_chains", "n_search", "n_explore", "n_chain",
@@ -57,7 +58,7 @@ def _build(digest: int) -> None:
                     if dx * dx + dy * dy <= radius * radius:
                         grid[ix, iy] = True
 
-    @_jit
+    @_inline
     def _measure(w: tuple, b: int, ctrl: tuple, meas: tuple) -> None:
         """Mark the explored cells and, at a requested step, record a sample (`SAMPLE_FIELDS`)."""
         _ = digest
@@ -104,7 +105,7 @@ def _build(digest: int) -> None:
         _measure(w, b, ctrl, meas)
         bk.observe(w, b, params, ir_offsets, high, obs[b], sense, CONTROLLER_BEARINGS)
 
-    @_jit
+    @_inline
     def controller_transition(o: np.ndarray, b: int, ctrl: tuple, join: np.ndarray, leave: np.ndarray) -> bool:
         """`ChainController`'s transitions (its kernel `transition`) for slot b's robots, observations o (n, size),
         with the given draws; returns whether any robot now searches."""
@@ -113,7 +114,7 @@ def _build(digest: int) -> None:
         k = (o.shape[1] - ir_count - N_LEDS) // (N_COLOURS * BLOB_FIELDS)
         return ck.transition(o, ir_count, k, ctrl[0][b], ctrl[1][b], ctrl[2][b], join, leave, ctrl[6][b])
 
-    @_jit
+    @_inline
     def controller_act(o: np.ndarray, b: int, ctrl: tuple, starts: np.ndarray, signs: np.ndarray,
                        actions: np.ndarray, wheels: np.ndarray, leds: np.ndarray) -> None:
         """`ChainController`'s motion and LEDs (its kernel `act`) for slot b, then the env's split of the actions
@@ -125,7 +126,7 @@ def _build(digest: int) -> None:
                ctrl[8], ctrl[9], ctrl[6][b], actions)
         bk.split_actions(actions, wheels, leds)
 
-    @_jit
+    @_inline
     def _control_step(w: tuple, b: int, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray,
                       obs: np.ndarray, sense: tuple, phys: tuple, ctrl: tuple, meas: tuple, work: tuple,
                       max_steps: np.ndarray) -> int:
