@@ -33,10 +33,15 @@ SOLVER_TOLERANCE = 1e-9
 speed are about 0.1 N s)."""
 
 
-def stream_state(seed: int, stream: int) -> np.ndarray:
-    """A xoshiro256** state (4,) uint64 for (seed, stream), from numpy's SeedSequence."""
+def check_seed(seed: int) -> None:
+    """Refuse a seed that is not a non-negative int, naming it."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+
+
+def stream_state(seed: int, stream: int) -> np.ndarray:
+    """A xoshiro256** state (4,) uint64 for (seed, stream), from numpy's SeedSequence."""
+    check_seed(seed)
     return np.random.SeedSequence([int(seed), stream]).generate_state(4, dtype=np.uint64)
 
 

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 import chainenv
-from chainenv.batch import BatchWorld, stream_state
+from chainenv.batch import BatchWorld, check_seed, stream_state
 from evaluation import engine_kernels as ek
 from evaluation.measures import ExplorationGrid
 from evaluation.policies import REFERENCE_DEFAULTS
@@ -100,8 +100,9 @@ def run_compiled(trials: Sequence[EngineTrial], batch_size: int = BATCH_SIZE,
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name} must be a positive int, got {value!r}")
     groups: dict[tuple[int, str], list[int]] = {}
+    checked: dict[tuple, chainenv.ChainEnvConfig | None] = {}  # configs and pairs validated so far
     for index, trial in enumerate(trials):
-        _check_trial(trial)
+        _check_trial(trial, checked)
         groups.setdefault((trial.setup.n_robots, json.dumps(trial.config_overrides, sort_keys=True)), []).append(index)
     results: list[TrialResult | None] = [None] * len(trials)
     for (n_robots, overrides), indices in groups.items():
@@ -112,22 +113,30 @@ def run_compiled(trials: Sequence[EngineTrial], batch_size: int = BATCH_SIZE,
     return results  # type: ignore[return-value]
 
 
-def _check_trial(trial: EngineTrial) -> None:
-    """Refuse what the engine cannot run, naming it, before any trial starts."""
+def _check_trial(trial: EngineTrial, checked: dict[tuple, chainenv.ChainEnvConfig | None]) -> None:
+    """Refuse what the engine cannot run, naming it, before any trial starts. `checked` keeps the configs and
+    pairs validated so far (a sweep's trials share a few), so that each is validated once."""
     if not isinstance(trial, EngineTrial):
         raise ValueError(f"trials must be EngineTrial values, got {type(trial).__name__}")
     if not isinstance(trial.setup, Setup):
         raise ValueError(f"trial setup must be a Setup, got {trial.setup!r}")
-    try:
-        config = chainenv.make_config(n_robots=trial.setup.n_robots, prey_distance=trial.setup.prey_distance,
-                                      **trial.config_overrides)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"setup {trial.setup.label}: {error}") from None
+    setup_key = (trial.setup, json.dumps(trial.config_overrides, sort_keys=True))
+    if setup_key not in checked:
+        try:
+            checked[setup_key] = chainenv.make_config(n_robots=trial.setup.n_robots,
+                                                      prey_distance=trial.setup.prey_distance,
+                                                      **trial.config_overrides)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"setup {trial.setup.label}: {error}") from None
+    config = checked[setup_key]
     if not (0 < trial.time_limit < math.inf):
         raise ValueError(f"time_limit must be a positive finite number of seconds, got {trial.time_limit!r}")
-    stream_state(trial.seed, 0)  # a non-negative int seed
-    stream_state(trial.resolved_policy_seed, 0)
-    ChainController(trial.p_explore_to_chain, trial.p_chain_to_explore)  # probabilities in [0, 1]
+    check_seed(trial.seed)
+    check_seed(trial.resolved_policy_seed)
+    pair_key = ("pair", trial.p_explore_to_chain, trial.p_chain_to_explore)
+    if pair_key not in checked:
+        ChainController(trial.p_explore_to_chain, trial.p_chain_to_explore)  # probabilities in [0, 1]
+        checked[pair_key] = None
     _sample_steps(trial.sample_times, config.control_dt, trial.time_limit)  # instants inside the trial
 
 
