@@ -1,4 +1,5 @@
-"""Memory: peak RSS of one env at N = 20, and RSS growth over 1,000 resets and over one 10,000 s trial.
+"""Memory: peak RSS of one env at N = 20, RSS growth over 1,000 resets and over one 10,000 s trial, and over 1,000
+batches of the compiled engine.
 
 Each measurement runs in a fresh interpreter (`python -m benchmarks.memory --child WHAT`), reading VmRSS from
 /proc/self/status and the peak from getrusage (Linux). The long run is one full trial length, 83,334 control
@@ -15,6 +16,8 @@ import sys
 from benchmarks.common import table
 
 TRIAL_STEPS = 83_334
+ENGINE_BATCHES = 1000
+ENGINE_WARMUP = 50
 
 
 def _rss_mb() -> float:
@@ -62,6 +65,17 @@ def _child(what: str) -> dict:
             if k == 1000 or k == TRIAL_STEPS - 1 or k % 20_000 == 0:
                 samples.append(_rss_mb())
         return {"start MB": samples[0], "end MB": samples[-1], "max MB": max(samples)}
+    if what == "engine":
+        from evaluation.engine import EngineTrial, run_compiled
+        from evaluation.setups import Setup
+
+        trials = [EngineTrial(Setup(10, 1.8), seed, time_limit=6.0) for seed in range(4)]
+        for _ in range(ENGINE_WARMUP):
+            run_compiled(trials)
+        start = _rss_mb()
+        for _ in range(ENGINE_BATCHES):
+            run_compiled(trials)
+        return {"start MB": start, "end MB": _rss_mb()}
     raise ValueError(what)
 
 
@@ -71,17 +85,26 @@ def _run_child(what: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def memory_row(engine: dict) -> list[str]:
+    """The table row of the compiled engine's measurement (`_child("engine")`)."""
+    return [f"{ENGINE_BATCHES:,} compiled-engine batches (run_compiled, 4 trials of N = 10; after {ENGINE_WARMUP})",
+            f"{engine['end MB'] - engine['start MB']:+.2f} MB",
+            f"{engine['start MB']:.1f} -> {engine['end MB']:.1f} MB"]
+
+
 def run() -> str:
     peak = _run_child("peak")
     resets = _run_child("resets")
     trial = _run_child("trial")
+    engine = _run_child("engine")
     rows = [["one env, N = 20, 2,000 controller steps: peak RSS", f"{peak['peak MB']:.1f} MB",
              f"{peak['after imports MB']:.1f} MB after imports"],
             ["1,000 resets (N = 20, after 50 warm-up resets)", f"{resets['end MB'] - resets['start MB']:+.2f} MB",
              f"{resets['start MB']:.1f} -> {resets['end MB']:.1f} MB"],
             [f"one 10,000 s trial ({TRIAL_STEPS:,} steps, N = 10, random actions, from step 1,000)",
              f"{trial['end MB'] - trial['start MB']:+.2f} MB",
-             f"{trial['start MB']:.1f} -> {trial['end MB']:.1f} MB (max {trial['max MB']:.1f})"]]
+             f"{trial['start MB']:.1f} -> {trial['end MB']:.1f} MB (max {trial['max MB']:.1f})"],
+            memory_row(engine)]
     return table("Memory (RSS)", ["measure", "value", "detail"], rows)
 
 

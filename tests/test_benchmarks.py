@@ -60,3 +60,19 @@ def test_a_skipped_mpe2_row_says_the_true_reason(tmp_path, files, words):
 def test_without_mpe2_the_reason_says_it_cannot_be_imported(tmp_path):
     result = python(f"import sys; sys.modules['mpe2'] = None; {REASON}")
     assert "mpe2 cannot be imported" in result.stdout and "bench" in result.stdout, result.stdout
+
+
+def test_the_grid_estimate_reads_the_stored_trial_lengths_by_setup_and_pair():
+    """`benchmarks.engine.trial_lengths` on the committed race DB (read-only): its setups, all 121 pairs of each,
+    every trial's length within the 10,000 s limit."""
+    from benchmarks.engine import RACE_DB, TRIAL_STEPS, trial_lengths
+    from evaluation.setups import PARAMETER_GRID, Setup
+
+    if not RACE_DB.exists():
+        pytest.skip(f"{RACE_DB} is not in this checkout")
+    lengths = trial_lengths()
+    assert Setup(10, 0.6) in lengths and Setup(5, 1.2) in lengths
+    for pairs in lengths.values():
+        assert set(pairs) <= set(PARAMETER_GRID) and len(pairs) == len(PARAMETER_GRID)
+        assert all(0 < steps <= TRIAL_STEPS for runs in pairs.values() for steps in runs)
+    assert sum(len(runs) for pairs in lengths.values() for runs in pairs.values()) >= 20_000
