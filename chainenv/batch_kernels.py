@@ -120,7 +120,7 @@ def _store(scratch: np.ndarray, count: int, a: int, partner: int, nx: float, ny:
     return count + 1
 
 
-@_jit
+@_inline
 def _find_contacts(pos: np.ndarray, prey: np.ndarray, has_prey: bool, impulses: np.ndarray, p: np.ndarray,
                    scratch: np.ndarray, neighbours: np.ndarray, n_neighbours: np.ndarray) -> int:
     """Overlapping pairs after the position update (robot-robot among the neighbour lists, robot-wall, robot-nest,
@@ -207,7 +207,7 @@ def _neighbours(pos: np.ndarray, p: np.ndarray, neighbours: np.ndarray, n_neighb
         n_neighbours[a] = count
 
 
-@_jit
+@_inline
 def _moved_too_far(pos: np.ndarray, built_at: np.ndarray, margin: float) -> bool:
     """Whether some robot has moved margin / 2 or more since the neighbour lists were built."""
     limit = (margin / 2) * (margin / 2)
@@ -219,7 +219,7 @@ def _moved_too_far(pos: np.ndarray, built_at: np.ndarray, margin: float) -> bool
     return False
 
 
-@_jit
+@_inline
 def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
     """Turn robot i's heading cosine and sine (forces[i, 3:5]) by `turn` radians: a rotation by the turn's Taylor
     cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond."""
