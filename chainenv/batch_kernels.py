@@ -15,7 +15,10 @@ so an env's results depend on its own seeds alone. arctan2 is evaluated here (li
 the sensor directions, so observations equal the env's (SVML arctan2, cos and sin per ray) only to rounding.
 
 The batch arrays come as one tuple (`BatchWorld` in `chainenv.batch` builds it; `WORLD_FIELDS` names its entries) and one
-float64 parameter array (`PARAM_NAMES`).
+float64 parameter array (`PARAM_NAMES`). A numba call that is not inlined passes every array of such a tuple as its
+separate fields (some 10 ns an array), so the functions a control step calls (`physics_step`, the sub-step and its
+parts, `observe`, `track_path`) are compiled into their callers (`_inline`); called from Python they are ordinary
+functions. Speed changes here keep every trial's results bit for bit (tests/test_engine_results.py).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from chainenv import kernels
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # no zero-division checks: every divisor is
 # positive (dt, masses, wheel base) or tested first (distances)
-_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")  # compiled into the caller
 
 
 def source_digest(*modules: ModuleType) -> int:
@@ -222,7 +225,9 @@ def _moved_too_far(pos: np.ndarray, built_at: np.ndarray, margin: float) -> bool
 @_inline
 def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
     """Turn robot i's heading cosine and sine (forces[i, 3:5]) by `turn` radians: a rotation by the turn's Taylor
-    cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond."""
+    cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond. forces[i, 5:8] keep the
+    last turn and its cosine and sine: a robot at its target spin turns by the same amount sub-step after sub-step
+    (most sub-steps), and the same turn gives the same bits without the series."""
     if turn == 0.0:
         return
     if turn == forces[i, 5]:  # the same turn as robot i's last rotation: the same cosine and sine

@@ -22,7 +22,8 @@ from chainenv import kernels
 from policies import controller_kernels as ck
 
 _jit = numba.njit(cache=True, nogil=True)
-_inline = numba.njit(cache=True, nogil=True, inline="always")
+_inline = numba.njit(cache=True, nogil=True, inline="always")  # compiled into the caller: a call would pass the
+# batch's tuples of arrays as hundreds of separate arguments, once per control step (see `batch_kernels`)
 
 EMPTY, RUNNING, SUCCEEDED, TRUNCATED = 0, 1, 2, 3  # slot status
 SAMPLE_FIELDS = ("exploration", "chain_robots", "chain_reach", "n_chains", "n_search", "n_explore", "n_chain",
