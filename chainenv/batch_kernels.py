@@ -15,7 +15,10 @@ so an env's results depend on its own seeds alone. arctan2 is evaluated here (li
 the sensor directions, so observations equal the env's (SVML arctan2, cos and sin per ray) only to rounding.
 
 The batch arrays come as one tuple (`BatchWorld` in `chainenv.batch` builds it; `WORLD_FIELDS` names its entries) and one
-float64 parameter array (`PARAM_NAMES`).
+float64 parameter array (`PARAM_NAMES`). A numba call that is not inlined passes every array of such a tuple as its
+separate fields (some 10 ns an array), so the functions a control step calls (`physics_step`, the sub-step and its
+parts, `observe`, `track_path`) are compiled into their callers (`_inline`); called from Python they are ordinary
+functions. Speed changes here keep every trial's results bit for bit (tests/test_engine_results.py).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from chainenv import kernels
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # no zero-division checks: every divisor is
 # positive (dt, masses, wheel base) or tested first (distances)
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")  # compiled into the caller
 
 
 def source_digest(*modules: ModuleType) -> int:
@@ -119,7 +123,7 @@ def _store(scratch: np.ndarray, count: int, a: int, partner: int, nx: float, ny:
     return count + 1
 
 
-@_jit
+@_inline
 def _find_contacts(pos: np.ndarray, prey: np.ndarray, has_prey: bool, impulses: np.ndarray, p: np.ndarray,
                    scratch: np.ndarray, neighbours: np.ndarray, n_neighbours: np.ndarray) -> int:
     """Overlapping pairs after the position update (robot-robot among the neighbour lists, robot-wall, robot-nest,
@@ -206,7 +210,7 @@ def _neighbours(pos: np.ndarray, p: np.ndarray, neighbours: np.ndarray, n_neighb
         n_neighbours[a] = count
 
 
-@_jit
+@_inline
 def _moved_too_far(pos: np.ndarray, built_at: np.ndarray, margin: float) -> bool:
     """Whether some robot has moved margin / 2 or more since the neighbour lists were built."""
     limit = (margin / 2) * (margin / 2)
@@ -218,31 +222,40 @@ def _moved_too_far(pos: np.ndarray, built_at: np.ndarray, margin: float) -> bool
     return False
 
 
-@_jit
+@_inline
 def _rotate(forces: np.ndarray, i: int, turn: float) -> None:
     """Turn robot i's heading cosine and sine (forces[i, 3:5]) by `turn` radians: a rotation by the turn's Taylor
-    cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond."""
+    cosine and sine, to rounding for a sub-step's turn (under 0.05 rad), libm's beyond. forces[i, 5:8] keep the
+    last turn and its cosine and sine: a robot at its target spin turns by the same amount sub-step after sub-step
+    (most sub-steps), and the same turn gives the same bits without the series."""
     if turn == 0.0:
         return
-    if abs(turn) < 0.05:
+    if turn == forces[i, 5]:  # the same turn as robot i's last rotation: the same cosine and sine
+        c = forces[i, 6]
+        s = forces[i, 7]
+    elif abs(turn) < 0.05:
         t2 = turn * turn
         c = 1.0 - t2 / 2 * (1.0 - t2 / 12 * (1.0 - t2 / 30 * (1.0 - t2 / 56)))
         s = turn * (1.0 - t2 / 6 * (1.0 - t2 / 20 * (1.0 - t2 / 42 * (1.0 - t2 / 72))))
     else:
         c = math.cos(turn)
         s = math.sin(turn)
+    forces[i, 5] = turn
+    forces[i, 6] = c
+    forces[i, 7] = s
     cos_h = forces[i, 3]
     sin_h = forces[i, 4]
     forces[i, 3] = cos_h * c - sin_h * s
     forces[i, 4] = sin_h * c + cos_h * s
 
 
-@_jit
+@_inline
 def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray, bias: np.ndarray,
             impulses: np.ndarray, pairs: np.ndarray, n_pairs: int, prey: np.ndarray, has_prey: bool,
             forward: np.ndarray, target_spin: np.ndarray, p: np.ndarray, phys: tuple) -> int:
     """One physics step of one env: drive forces, position update, contacts, velocity update, impulse solver.
-    forces (n, 5): fx, fy, torque (written here) and the heading's cosine and sine (kept up to date here).
+    forces (n, 8): fx, fy, torque (written here), the heading's cosine and sine (kept up to date here) and the last
+    rotation's turn, cosine and sine (`_rotate`).
 
     pairs[:n_pairs] are the contacts of the last sub-step (their impulses are kept in `impulses` for the warm
     start); returns the number of this sub-step's contacts, now in pairs. phys: `physics_step`'s work arrays."""
@@ -309,11 +322,11 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
     return count
 
 
-@_jit
+@_inline
 def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, phys: tuple) -> None:
     """One control step of env b's physics: wheels (n, 2) in [-1, 1] as `World.step`, then the clock.
 
-    phys: work arrays shared by the batch's envs (`BatchWorld.physics`): contacts (9 n, 8), forces (n, 5), forward
+    phys: work arrays shared by the batch's envs (`BatchWorld.physics`): contacts (9 n, 8), forces (n, 8), forward
     and target spin (n,), the neighbour lists (n, n) and their lengths (n,), where they were built (n, 2)."""
     _, forces, forward, target_spin, neighbours, n_neighbours, built_at = phys
     pos, head, vel, spin, bias, impulses, pairs = w[0][b], w[1][b], w[2][b], w[3][b], w[4][b], w[9][b], w[10][b]
@@ -341,11 +354,12 @@ def physics_step(w: tuple, b: int, wheels: np.ndarray, p: np.ndarray, phys: tupl
 
 
 def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path, split_actions
-    @_jit
+    @_inline
     def observe(w: tuple, b: int, p: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray,
-                sense: tuple) -> None:
+                sense: tuple, bearings: int = -1) -> None:
         """Env b's observation (n, size) float32, as `sensors.observe` (IR, K nearest blobs, own LED), noise
-        from b's stream where a reading uses it."""
+        from b's stream where a reading uses it. bearings >= 0: only the first `bearings` blob records per colour
+        get their bearing (`kernels.assemble_observation`); the noise drawn is the same."""
         _ = digest  # keys the cache on the callees' sources
         ir_clean, counts, sel_dx, sel_dy, sel_emitter, sel_distance, atan, normals, needed, offset_directions = sense
         pos, head, ranges, prey, has_prey, leds = w[0][b], w[1][b], w[5][b], w[6][b], w[7][b], w[8][b]
@@ -366,7 +380,8 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
                 for q in range(sel_emitter.shape[2]):
                     j = sel_emitter[i, c, q]
                     if j >= 0:
-                        atan[i, c, q] = math.atan2(sel_dy[i, c, q], sel_dx[i, c, q])
+                        if bearings < 0 or q < bearings:
+                            atan[i, c, q] = math.atan2(sel_dy[i, c, q], sel_dx[i, c, q])
                         needed[count] = bearing_at[c] + i * m + j
                         needed[count + 1] = distance_at[c] + i * m + j
                         count += 2
@@ -377,13 +392,15 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
                 normals[needed[k + 1]] = z2
         kernels.assemble_observation(ir_clean, head, leds, counts, atan, sel_emitter, sel_distance, normals,
                                      p[IR_NOISE], p[BEARING_NOISE], p[DISTANCE_NOISE], p[PRECISE], p[COARSE_BIN],
-                                     obs)
-        for i in range(n):  # sensors._within_reporting_limit
-            for f in range(obs.shape[1]):
-                if obs[i, f] > high[f]:
-                    obs[i, f] = high[f]
+                                     obs, bearings)
+        for i in range(n):  # sensors._within_reporting_limit, on the distances (`observation_bounds`: every
+            for c in range(sel_emitter.shape[1]):  # other element's high is 1, which it never exceeds)
+                for q in range(sel_emitter.shape[2]):
+                    f = n_ir + (c * sel_emitter.shape[2] + q) * kernels.BLOB_FIELDS + 2
+                    if obs[i, f] > high[f]:
+                        obs[i, f] = high[f]
 
-    @_jit
+    @_inline
     def track_path(w: tuple, b: int, p: np.ndarray) -> bool:
         """The chain search on env b and its success bookkeeping; True once a path has held for the hold time.
 
@@ -426,7 +443,7 @@ def _build_sensing(digest: int) -> tuple:  # the dispatchers observe, track_path
             for f in range(actions.shape[1]):
                 if not np.isfinite(actions[i, f]):
                     return False
-        kernels.split_actions(actions.astype(np.float64), wheels, leds)
+        kernels.split_actions(actions, wheels, leds)  # float32 compares and clips as its float64 copy would
         return True
 
     return observe, track_path, split_actions

@@ -22,12 +22,15 @@ from chainenv import kernels
 from policies import controller_kernels as ck
 
 _jit = numba.njit(cache=True, nogil=True)
+_inline = numba.njit(cache=True, nogil=True, inline="always")  # compiled into the caller: a call would pass the
+# batch's tuples of arrays as hundreds of separate arguments, once per control step (see `batch_kernels`)
 
 EMPTY, RUNNING, SUCCEEDED, TRUNCATED = 0, 1, 2, 3  # slot status
 SAMPLE_FIELDS = ("exploration", "chain_robots", "chain_reach", "n_chains", "n_search", "n_explore", "n_chain",
                  "n_finished")
 SEARCH = ck.SEARCH
 N_LEDS, N_COLOURS, BLOB_FIELDS = ck.N_LEDS, ck.N_COLOURS, ck.BLOB_FIELDS
+CONTROLLER_BEARINGS = 1  # the controller reads the bearing of each colour's nearest blob only (`ck._nearest`)
 TURN_LOW, TURN_HIGH = 3, 15  # schemas.SEARCH_TURN_STEPS, restated for the cache (checked in evaluation.engine)
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, ck)
 
@@ -56,13 +59,13 @@ def _build(digest: int) -> None:
                     if dx * dx + dy * dy <= radius * radius:
                         grid[ix, iy] = True
 
-    @_jit
+    @_inline
     def _measure(w: tuple, b: int, ctrl: tuple, meas: tuple) -> None:
         """Mark the explored cells and, at a requested step, record a sample (`SAMPLE_FIELDS`)."""
         _ = digest
-        on, grid, geometry, sample_steps, n_samples, samples = meas
-        if not on[b]:
+        if not meas[0][b]:  # before unpacking the tuple: most trials take no samples
             return
+        _, grid, geometry, sample_steps, n_samples, samples = meas
         _mark_explored(w, b, grid[b], geometry[0], geometry[1])
         k = n_samples[b]
         if k >= sample_steps.shape[1] or sample_steps[b, k] != w[14][b]:
@@ -101,9 +104,9 @@ def _build(digest: int) -> None:
             turn_sign[i] = 1.0
         bk.track_path(w, b, params)
         _measure(w, b, ctrl, meas)
-        bk.observe(w, b, params, ir_offsets, high, obs[b], sense)
+        bk.observe(w, b, params, ir_offsets, high, obs[b], sense, CONTROLLER_BEARINGS)
 
-    @_jit
+    @_inline
     def controller_transition(o: np.ndarray, b: int, ctrl: tuple, join: np.ndarray, leave: np.ndarray) -> bool:
         """`ChainController`'s transitions (its kernel `transition`) for slot b's robots, observations o (n, size),
         with the given draws; returns whether any robot now searches."""
@@ -112,7 +115,7 @@ def _build(digest: int) -> None:
         k = (o.shape[1] - ir_count - N_LEDS) // (N_COLOURS * BLOB_FIELDS)
         return ck.transition(o, ir_count, k, ctrl[0][b], ctrl[1][b], ctrl[2][b], join, leave, ctrl[6][b])
 
-    @_jit
+    @_inline
     def controller_act(o: np.ndarray, b: int, ctrl: tuple, starts: np.ndarray, signs: np.ndarray,
                        actions: np.ndarray, wheels: np.ndarray, leds: np.ndarray) -> None:
         """`ChainController`'s motion and LEDs (its kernel `act`) for slot b, then the env's split of the actions
@@ -124,7 +127,7 @@ def _build(digest: int) -> None:
                ctrl[8], ctrl[9], ctrl[6][b], actions)
         bk.split_actions(actions, wheels, leds)
 
-    @_jit
+    @_inline
     def _control_step(w: tuple, b: int, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray,
                       obs: np.ndarray, sense: tuple, phys: tuple, ctrl: tuple, meas: tuple, work: tuple,
                       max_steps: np.ndarray) -> int:
@@ -154,7 +157,7 @@ def _build(digest: int) -> None:
             return SUCCEEDED
         if w[14][b] >= max_steps[b]:
             return TRUNCATED
-        bk.observe(w, b, params, ir_offsets, high, o, sense)
+        bk.observe(w, b, params, ir_offsets, high, o, sense, CONTROLLER_BEARINGS)
         return RUNNING
 
     @_jit
