@@ -19,7 +19,7 @@ from pettingzoo.utils import BaseParallelWrapper
 from chainenv.layout import Led, ObservationLayout, make_actions, next_led
 from policies import schemas
 from policies.controller import REACHED, previous_led
-from policies.params import controller_params
+from policies.params import ControllerParams, controller_params
 from policies.perception import RED, Perception
 
 PRIMITIVE_PARAMS = controller_params(tail_prey_pull=0.5)
@@ -39,10 +39,14 @@ class Primitive(IntEnum):
 
 
 class BehaviourExecutor:
-    """Primitives -> env actions for n robots at once, with the per-robot memory they need."""
+    """Primitives -> env actions for n robots at once, with the per-robot memory they need.
 
-    def __init__(self, layout: ObservationLayout) -> None:
+    `params` are the schemas' distances and gains: `PRIMITIVE_PARAMS` (what the PPO models were trained with), or
+    the reference controller's own (`policies.params.DEFAULT_PARAMS`) for a clone of the controller."""
+
+    def __init__(self, layout: ObservationLayout, params: ControllerParams = PRIMITIVE_PARAMS) -> None:
         self.layout = layout
+        self.params = params
         self._ir_directions = layout.ir_directions  # (ir_count, 2)
         self._front_ir = layout.front_ir
         self._rng = np.random.default_rng()
@@ -66,14 +70,14 @@ class BehaviourExecutor:
         p = Perception.from_observations(obs, self.layout)
         tracked = self._update_follow(p, choices)
         orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
-                                      PRIMITIVE_PARAMS.orbit_radius)
+                                      self.params.orbit_radius)
         straight = schemas.go_straight(p.n)
         motions = {
             Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir,
                                                           self.turn_steps, self.turn_sign, self._rng),
             Primitive.OUTWARD: lambda: np.where(tracked[:, None], orbit, straight),
             Primitive.HOMEWARD: lambda: np.where(tracked[:, None], orbit, straight),
-            Primitive.HOLD: lambda: np.where(tracked[:, None], schemas.hold_chain(p, self.follow, PRIMITIVE_PARAMS),
+            Primitive.HOLD: lambda: np.where(tracked[:, None], schemas.hold_chain(p, self.follow, self.params),
                                              0.0),
             Primitive.APPROACH_PREY: lambda: np.where(p.seen[:, RED, None],
                                                       schemas.approach(p.direction[:, RED]), straight),

@@ -20,9 +20,13 @@ import numpy as np
 from gymnasium.spaces import Box
 
 from chainenv.layout import ACTION_LAYOUT, ObservationLayout
-from policies.behaviour_wrapper import BehaviourExecutor, Primitive
+from policies.behaviour_wrapper import PRIMITIVE_PARAMS, BehaviourExecutor, Primitive
+from policies.params import DEFAULT_PARAMS
 
 ACTION_LEVELS = ("wheels", "behaviours")
+SCHEMA_PARAMS = {"primitives": PRIMITIVE_PARAMS, "controller": DEFAULT_PARAMS}
+"""The schema parameters a behaviours model's primitives run with: those the PPO models were trained with
+(tail_prey_pull 0.5), or the reference controller's own (1.0), which its clones (`training.imitation`) use."""
 CARD_ATTRIBUTE = "chainenv_card"
 
 
@@ -35,17 +39,29 @@ class ModelCard:
     blobs_per_colour: int
     decision_steps: int = 1  # behaviours: control steps per decision (`BehaviourActions(decision_steps=)`)
     frame_stack: int = 1  # the model sees its last frame_stack decisions' observations (SB3 `VecFrameStack`)
+    previous_primitive: bool = False  # behaviours: the input ends with a one-hot of the robot's previous primitive
+    schema_params: str = "primitives"  # behaviours: the primitives' parameters, a key of SCHEMA_PARAMS
 
     def __post_init__(self) -> None:
         if self.action_level not in ACTION_LEVELS:
             raise ValueError(f"action_level {self.action_level!r} is not one of {ACTION_LEVELS}")
+        if self.schema_params not in SCHEMA_PARAMS:
+            raise ValueError(f"schema_params {self.schema_params!r} is not one of {tuple(SCHEMA_PARAMS)}")
+        if not isinstance(self.previous_primitive, bool):
+            raise ValueError(f"model card previous_primitive = {self.previous_primitive!r} must be a bool")
         for name in ("ir_count", "blobs_per_colour", "decision_steps", "frame_stack"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"model card {name} = {value!r} must be a positive int")
-        if self.action_level == "wheels" and self.decision_steps != 1:
-            raise ValueError(f"decision_steps = {self.decision_steps!r}: only the behaviours level decides less "
-                             "often than every control step")
+        if self.action_level == "wheels" and (self.decision_steps != 1 or self.previous_primitive):
+            raise ValueError(f"decision_steps = {self.decision_steps!r}, previous_primitive = "
+                             f"{self.previous_primitive!r}: only the behaviours level decides less often than every "
+                             "control step or reads its previous primitive")
+
+    @property
+    def input_size(self) -> int:
+        """Length of the model's input: the stacked observations, then the previous primitive's one-hot."""
+        return self.layout.size * self.frame_stack + (len(Primitive) if self.previous_primitive else 0)
 
     @property
     def layout(self) -> ObservationLayout:
@@ -53,9 +69,21 @@ class ModelCard:
 
     @classmethod
     def for_layout(cls, layout: ObservationLayout, action_level: str, decision_steps: int = 1,
-                   frame_stack: int = 1) -> ModelCard:
+                   frame_stack: int = 1, previous_primitive: bool = False,
+                   schema_params: str = "primitives") -> ModelCard:
         return cls(action_level=action_level, ir_count=layout.ir_count, blobs_per_colour=layout.blobs_per_colour,
-                   decision_steps=decision_steps, frame_stack=frame_stack)
+                   decision_steps=decision_steps, frame_stack=frame_stack, previous_primitive=previous_primitive,
+                   schema_params=schema_params)
+
+
+def previous_one_hot(previous: np.ndarray) -> np.ndarray:
+    """(n, len(Primitive)) float32 one-hot of each robot's previous primitive; a row of zeros where it is -1 (before
+    the episode's first decision)."""
+    previous = np.asarray(previous, dtype=np.int64)
+    one_hot = np.zeros((len(previous), len(Primitive)), dtype=np.float32)
+    chose = previous >= 0
+    one_hot[np.flatnonzero(chose), previous[chose]] = 1.0
+    return one_hot
 
 
 def attach_card(model: Any, card: ModelCard) -> None:
@@ -71,7 +99,8 @@ class LearnedPolicy:
         self.model = model
         self.card = card
         self.deterministic = deterministic
-        self._executor = BehaviourExecutor(card.layout) if card.action_level == "behaviours" else None
+        self._executor = (BehaviourExecutor(card.layout, SCHEMA_PARAMS[card.schema_params])
+                          if card.action_level == "behaviours" else None)
         self.agents: list[str] = []
         self._steps = 0  # control steps since reset: a behaviours model decides every card.decision_steps
         self._choices: np.ndarray | None = None
@@ -117,8 +146,17 @@ class LearnedPolicy:
         return {agent: np.asarray(actions[i], dtype=np.float32) for i, agent in enumerate(self.agents)}
 
     def _model_input(self, obs: np.ndarray) -> np.ndarray:
-        """The observations as the model saw them in training: stacked like SB3's `VecFrameStack` (zeros before
-        the episode's first decision) when its card says so."""
+        """The model's input as in training: the observations, stacked when the card says so, then the previous
+        primitive's one-hot when it says so (`previous_one_hot`; zeros before the episode's first decision)."""
+        stacked = self._stack(obs)
+        if not self.card.previous_primitive:
+            return stacked
+        previous = np.full(len(obs), -1) if self._steps == 0 else self._choices
+        return np.concatenate([stacked, previous_one_hot(previous)], axis=1)
+
+    def _stack(self, obs: np.ndarray) -> np.ndarray:
+        """The observations stacked like SB3's `VecFrameStack` (zeros before the episode's first decision) when the
+        card says so."""
         if self.card.frame_stack == 1:
             return obs
         from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
@@ -180,9 +218,10 @@ def read_card(model: Any, source: str | Path) -> ModelCard:
 def _check_spaces(model: Any, card: ModelCard) -> None:
     """Refuse a model whose spaces disagree with its card."""
     shape = tuple(model.observation_space.shape)
-    if shape != (card.layout.size * card.frame_stack,):
+    if shape != (card.input_size,):
         raise ValueError(f"the model's observation space has shape {shape}, its card says layout "
-                         f"{_describe(card.layout)} x frame_stack {card.frame_stack}")
+                         f"{_describe(card.layout)} x frame_stack {card.frame_stack}"
+                         f"{' + the previous primitive' if card.previous_primitive else ''}")
     action = model.action_space
     expected = (len(Primitive),) if card.action_level == "behaviours" else (ACTION_LAYOUT.size,)
     size = (int(action.n),) if hasattr(action, "n") else tuple(action.shape)

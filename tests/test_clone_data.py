@@ -1,0 +1,103 @@
+"""Cloning data (`training.clone_data`) is the reference controller's own decisions on the same steps (issue 13)."""
+
+import numpy as np
+import pytest
+
+import chainenv
+from policies import ChainController
+from policies.behaviour_wrapper import BehaviourExecutor, Primitive
+from policies.controller import CHAIN, EXPLORE, FINISHED, SEARCH
+from policies.learned import SCHEMA_PARAMS
+from policies.protocol import default_policy_seed
+from training.clone_data import Demonstrations, primitive_labels, record, sync_controller
+
+SEED = 2
+
+
+@pytest.fixture(scope="module")
+def demonstrations():
+    """A controller-driven episode at (10, 1.2) long enough for chains, a finished robot and robots leaving."""
+    return record(10, 1.2, [SEED], 400.0)
+
+
+def test_recorded_steps_are_the_controllers_own_actions_and_its_primitives_reproduce_them(demonstrations):
+    """A fresh controller on the same seeds sees the recorded observations and takes the recorded wheels + LED
+    action, step for step. Its labels, executed by the primitives with the controller's parameters and memory
+    (followed colour, circling way, previous primitive), give the same action on (almost) every step of the
+    one-to-one rows of the mapping; searchers differ only in their random turns (other draws), finished robots by
+    design (HOLD is not their motion)."""
+    env = chainenv.parallel_env(n_robots=10, prey_distance=1.2)
+    observations, _ = env.reset(seed=SEED)
+    agents = env.possible_agents
+    controller = ChainController(layout=env.layout)
+    controller.reset(agents, seed=default_policy_seed(SEED))
+    executor = BehaviourExecutor(env.layout, SCHEMA_PARAMS["controller"])
+    executor.reset(len(agents))
+    same, leds_same, kinds = [], [], []
+    steps = len(demonstrations) // len(agents)
+    for step in range(steps):
+        rows = slice(step * len(agents), (step + 1) * len(agents))
+        obs = np.stack([observations[a] for a in agents])
+        executor.follow[:], executor.circle_sign[:] = controller.follow, controller.circle_sign
+        executor.previous[:] = demonstrations.previous[rows]
+        own = controller.act(observations)
+        wheels = np.stack([own[a] for a in agents])
+        assert np.array_equal(obs, demonstrations.observations[rows])
+        assert np.array_equal(wheels, demonstrations.wheels[rows])
+        replay = executor(obs, demonstrations.primitives[rows])
+        same.append(np.all(replay == wheels, axis=1))
+        leds_same.append(np.argmax(replay[:, 2:], axis=1) == np.argmax(wheels[:, 2:], axis=1))
+        kinds.append(np.where(controller.behaviour == FINISHED, -1, demonstrations.primitives[rows]))
+        observations, *_ = env.step(own)
+    same, leds_same, kinds = np.concatenate(same), np.concatenate(leds_same), np.concatenate(kinds)
+    assert len(kinds) == len(demonstrations)
+    for primitive in (Primitive.OUTWARD, Primitive.HOMEWARD, Primitive.HOLD):
+        rows = kinds == primitive
+        assert rows.sum() > 50, primitive
+        assert same[rows].mean() >= 0.98, (primitive, same[rows].mean())
+    assert (kinds == -1).any() and (kinds == Primitive.APPROACH_PREY).any()
+    assert same[kinds == Primitive.SEARCH].mean() >= 0.9
+    assert leds_same.mean() >= 0.998  # a HOLD that starts takes the nearest chain colour, the controller its own
+
+
+def test_labels_follow_the_mapping_table():
+    behaviour = np.array([SEARCH, EXPLORE, EXPLORE, EXPLORE, EXPLORE, CHAIN, FINISHED])
+    homeward = np.array([False, False, False, True, True, False, False])
+    sees_prey = np.array([True, False, True, False, True, True, True])
+    assert primitive_labels(behaviour, homeward, sees_prey).tolist() == [
+        Primitive.SEARCH, Primitive.OUTWARD, Primitive.APPROACH_PREY, Primitive.HOMEWARD, Primitive.HOMEWARD,
+        Primitive.HOLD, Primitive.HOLD]
+
+
+def test_sync_puts_the_controller_in_the_state_of_the_learners_previous_primitive():
+    env = chainenv.parallel_env(n_robots=6)
+    controller = ChainController(layout=env.layout)
+    controller.reset(env.possible_agents, seed=0)
+    controller.behaviour[:] = [CHAIN, FINISHED, EXPLORE, SEARCH, CHAIN, EXPLORE]
+    controller.follow[:] = [1, 2, 3, 0, 1, 2]
+    previous = np.array([Primitive.SEARCH, Primitive.HOLD, Primitive.HOMEWARD, Primitive.HOLD, -1,
+                         Primitive.APPROACH_PREY])
+    sync_controller(controller, previous, follow=np.array([2, 3, 1, 2, 3, 0]))
+    assert controller.behaviour.tolist() == [SEARCH, FINISHED, EXPLORE, CHAIN, CHAIN, EXPLORE]
+    assert controller.homeward.tolist() == [False, False, True, False, False, False]
+    assert controller.follow.tolist() == [2, 3, 1, 2, 1, 2]  # -1 and an executor colour of 0 keep the controller's
+
+
+def test_learner_driven_recording_labels_every_step_and_saves_round_trip(tmp_path):
+    """DAgger's data: a learner that always searches drives; the synced controller still labels explore when a
+    chain colour comes in view."""
+    always_search = lambda obs, previous: np.zeros(len(obs), dtype=np.int64)  # noqa: E731
+    data = record(6, 0.6, [0, 1], 30.0, learner=always_search)
+    assert len(data) == 2 * 6 * 250 and set(data.episode.tolist()) == {0, 1}
+    assert set(data.previous.tolist()) == {-1, int(Primitive.SEARCH)}
+    assert (data.primitives == Primitive.OUTWARD).any()  # the nest is a chain member in view
+    data.save(tmp_path / "d.npz")
+    loaded = Demonstrations.load(tmp_path / "d.npz")
+    assert all(np.array_equal(getattr(loaded, name), getattr(data, name)) for name in vars(data))
+
+
+@pytest.mark.parametrize("field, value, message", [("seeds", [], "seeds"), ("time_limit", 0.0, "time_limit")])
+def test_record_refuses_bad_input(field, value, message):
+    arguments = {"seeds": [0], "time_limit": 10.0, field: value}
+    with pytest.raises(ValueError, match=message):
+        record(3, 0.6, **arguments)
