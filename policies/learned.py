@@ -24,6 +24,7 @@ from policies.behaviour_wrapper import PRIMITIVE_PARAMS, BehaviourExecutor, Prim
 from policies.params import DEFAULT_PARAMS
 
 ACTION_LEVELS = ("wheels", "behaviours")
+SAMPLING_SEED_STREAM = 0x5A3D  # separates a stochastic behaviours policy's draws from the executor's
 SCHEMA_PARAMS = {"primitives": PRIMITIVE_PARAMS, "controller": DEFAULT_PARAMS}
 """The schema parameters a behaviours model's primitives run with: those the PPO models were trained with
 (tail_prey_pull 0.5), or the reference controller's own (1.0), which its clones (`training.imitation`) use."""
@@ -105,6 +106,7 @@ class LearnedPolicy:
         self._steps = 0  # control steps since reset: a behaviours model decides every card.decision_steps
         self._choices: np.ndarray | None = None
         self._stacked: Any = None  # SB3 StackedObservations: the last frame_stack decisions' observations
+        self._rng = np.random.default_rng()  # a stochastic behaviours policy's draws (seeded by `reset`)
 
     @classmethod
     def load(cls, path: str | Path, layout: ObservationLayout | None = None,
@@ -125,12 +127,28 @@ class LearnedPolicy:
                              f"the env's layout is {_describe(layout)}")
         return cls(model, card, deterministic)
 
+    @property
+    def choices(self) -> np.ndarray | None:
+        """(n,) the primitives (behaviours level) or (n, 6) actions of the latest decision; None before the first."""
+        return self._choices
+
+    @property
+    def followed(self) -> np.ndarray:
+        """(n,) the LED colour each robot's primitives follow now (0 = none yet); behaviours level only."""
+        if self._executor is None:
+            raise ValueError("followed: a wheels-level model follows no colour")
+        return self._executor.follow.copy()
+
     def reset(self, agents: list[str], seed: int | None = None) -> None:
-        """Start an episode for `agents`; `seed` fixes the behaviour primitives' random turns."""
+        """Start an episode for `agents`; `seed` fixes the behaviour primitives' random turns and, when the policy
+        is stochastic, its sampled primitives."""
         self.agents = list(agents)
         self._steps = 0
+        self._choices = None
         if self._executor is not None:
             self._executor.reset(len(agents), seed)
+            if seed is not None:
+                self._rng = np.random.default_rng([seed, SAMPLING_SEED_STREAM])
 
     def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         if not self.agents:
@@ -140,10 +158,23 @@ class LearnedPolicy:
             raise ValueError(f"observations have {obs.shape[1]} values, the model was trained for layout "
                              f"{_describe(self.card.layout)}")
         if self._steps % self.card.decision_steps == 0:
-            self._choices, _ = self.model.predict(self._model_input(obs), deterministic=self.deterministic)
+            self._choices = self._decide(self._model_input(obs))
         actions = self._choices if self._executor is None else self._executor(obs, self._choices)
         self._steps += 1
         return {agent: np.asarray(actions[i], dtype=np.float32) for i, agent in enumerate(self.agents)}
+
+    def _decide(self, inputs: np.ndarray) -> np.ndarray:
+        """The model's actions; a stochastic behaviours policy samples its primitives from the model's probabilities
+        with its own seeded generator (SB3 would draw from torch's global one, which no trial seed fixes)."""
+        if self.deterministic or self._executor is None:
+            return self.model.predict(inputs, deterministic=self.deterministic)[0]
+        import torch
+
+        with torch.no_grad():
+            distribution = self.model.policy.get_distribution(torch.as_tensor(inputs, dtype=torch.float32))
+            probs = distribution.distribution.probs.numpy()
+        draws = self._rng.random((len(probs), 1))
+        return np.minimum((np.cumsum(probs, axis=1) <= draws).sum(axis=1), len(Primitive) - 1)
 
     def _model_input(self, obs: np.ndarray) -> np.ndarray:
         """The model's input as in training: the observations, stacked when the card says so, then the previous
@@ -171,7 +202,8 @@ class LearnedPolicy:
 def from_file(seed: int | None = None, path: str = "", digest: str = "", deterministic: bool = True,
               torch_threads: int = 1) -> LearnedPolicy:
     """Factory for `evaluation` specs (`policies.learned.from_file:path=models/x.zip,digest=sha256-1a2b3c4d5e6f`);
-    the trial's policy seed reaches the policy through `reset`.
+    the trial's policy seed reaches the policy through `reset` (and fixes a stochastic policy's sampled primitives:
+    `deterministic=0` samples, as the clones of the controller are evaluated).
 
     `digest`, 'sha256-' and a prefix (12 hex digits or more) of the file's SHA-256 (`file_digest`), pins the model:
     a results DB keys trials by the spec, so without it a retrained file at the same path would reuse the old
@@ -187,8 +219,10 @@ def from_file(seed: int | None = None, path: str = "", digest: str = "", determi
                 and actual.startswith(digest.lower())):
             raise ValueError(f"{path} has digest {actual[:19]}..., the spec's digest is {digest!r} ('sha256-' and at "
                              "least 12 hex digits of it): the file changed, or the digest is wrong")
+    if deterministic not in (True, False):  # a spec's 'deterministic=0' arrives as the int 0
+        raise ValueError(f"deterministic = {deterministic!r} must be true or false (1 or 0 in a spec)")
     torch.set_num_threads(torch_threads)
-    return LearnedPolicy.load(path, deterministic=deterministic)
+    return LearnedPolicy.load(path, deterministic=bool(deterministic))
 
 
 def file_digest(path: str | Path) -> str:

@@ -16,13 +16,18 @@ EXPECTED = [(level, d) for level in ("wheels", "behaviours") for d in (0.6, 1.2,
 
 
 @pytest.mark.parametrize("level, distance", EXPECTED)
-def test_a_shipped_model_loads_and_acts_on_a_fresh_env(level, distance):
+def test_the_expected_ppo_models_are_shipped(level, distance):
     path = MODELS / f"ppo_{level}_10x{distance}.zip"
     assert path.is_file(), f"{path} is missing"
+    assert LearnedPolicy.load(path).card.action_level == level
+
+
+@pytest.mark.parametrize("path", sorted(MODELS.glob("*.zip")), ids=lambda p: p.name)
+def test_every_shipped_model_loads_and_acts_on_a_fresh_env(path):
     assert path.stat().st_size < 3_000_000
+    distance = float(path.stem.rpartition("x")[2])
     env = chainenv.parallel_env(n_robots=10, prey_distance=distance)
     policy = LearnedPolicy.load(path, layout=env.layout)
-    assert policy.card.action_level == level
     observations, _ = env.reset(seed=123)
     policy.reset(env.possible_agents, seed=123)
     start = env.world_state.positions.copy()

@@ -30,7 +30,6 @@ their own rule (HOLD takes the nearest chain colour when it starts, the controll
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -38,16 +37,12 @@ import numpy as np
 
 import chainenv
 from chainenv.layout import BLOB_VALID, Led
-from policies.behaviour_wrapper import BehaviourExecutor, Primitive
+from policies.behaviour_wrapper import Primitive
 from policies.atomic import atomic_path
 from policies.controller import CHAIN, EXPLORE, FINISHED, SEARCH, ChainController
-from policies.learned import SCHEMA_PARAMS
+from policies.learned import LearnedPolicy
 from policies.paper_pair import PAPER_PAIR
 from policies.protocol import default_policy_seed, steps_for
-
-Learner = Callable[[np.ndarray, np.ndarray], np.ndarray]
-"""learner(observations (n, size), previous primitives (n,), -1 before the first) -> primitives (n,)"""
-
 
 def primitive_labels(behaviour: np.ndarray, homeward: np.ndarray, sees_prey: np.ndarray) -> np.ndarray:
     """(n,) the `Primitive` standing for each robot's controller state (the table in the module docstring)."""
@@ -111,20 +106,23 @@ class Demonstrations:
             return cls(**{f.name: data[f.name] for f in fields(cls)})
 
 
-def record(n_robots: int, distance: float, seeds: list[int], time_limit: float, learner: Learner | None = None,
+def record(n_robots: int, distance: float, seeds: list[int], time_limit: float, learner: LearnedPolicy | None = None,
            pair: tuple[float, float] = PAPER_PAIR) -> Demonstrations:
     """Episodes at (n_robots, distance), one per env seed, each until success or `time_limit` seconds; the
     controller (P(e->c), P(c->e)) = `pair`, seeded as evaluation's trials seed it. Without `learner` the controller
-    drives; with one, the learner drives and the synced controller labels (module docstring)."""
+    drives; with one (a behaviours-level model), the learner drives and the synced controller labels (module
+    docstring)."""
     if not seeds:
         raise ValueError("seeds is empty: give at least one env seed")
+    if learner is not None and learner.card.action_level != "behaviours":
+        raise ValueError(f"learner is a {learner.card.action_level!r}-level model; DAgger here needs a behaviours one")
     if not isinstance(time_limit, (int, float)) or time_limit <= 0:
         raise ValueError(f"time_limit = {time_limit!r} must be a positive number of seconds")
     return Demonstrations.concatenate([_episode(n_robots, distance, seed, time_limit, learner, pair)
                                        for seed in seeds])
 
 
-def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learner: Learner | None,
+def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learner: LearnedPolicy | None,
              pair: tuple[float, float]) -> Demonstrations:
     env = chainenv.parallel_env(n_robots=n_robots, prey_distance=distance)
     observations, _ = env.reset(seed=seed)
@@ -132,15 +130,15 @@ def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learn
     policy_seed = default_policy_seed(seed)
     controller = ChainController(*pair, layout=env.layout)
     controller.reset(agents, seed=policy_seed)
-    executor = BehaviourExecutor(env.layout, SCHEMA_PARAMS["controller"])
-    executor.reset(len(agents), seed=policy_seed)
+    if learner is not None:
+        learner.reset(agents, seed=policy_seed)
     previous = np.full(len(agents), -1, dtype=np.int64)
     prey_seen = env.layout.blobs("red").start + BLOB_VALID  # the nearest red blob's valid flag
     rows: dict[str, list[np.ndarray]] = {"observations": [], "previous": [], "primitives": [], "wheels": []}
     for _ in range(steps_for(time_limit, env.config.control_dt)):
         obs = np.stack([observations[a] for a in agents])
         if learner is not None:
-            sync_controller(controller, previous, executor.follow)
+            sync_controller(controller, previous, learner.followed)
         own = controller.act(observations)
         wheels = np.stack([own[a] for a in agents])
         labels = primitive_labels(controller.behaviour, controller.homeward, obs[:, prey_seen] > 0.5)
@@ -148,11 +146,11 @@ def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learn
                             ("wheels", wheels)):
             rows[name].append(value)
         if learner is None:
-            actions, previous = wheels, labels
+            actions, previous = own, labels
         else:
-            choices = np.asarray(learner(obs, previous), dtype=np.int64)
-            actions, previous = executor(obs, choices), choices
-        observations, _, terminations, truncations, _ = env.step(dict(zip(agents, actions)))
+            actions = learner.act(observations)
+            previous = np.asarray(learner.choices, dtype=np.int64).copy()
+        observations, _, terminations, truncations, _ = env.step(actions)
         if any(terminations.values()) or any(truncations.values()):
             break
     env.close()

@@ -1,0 +1,99 @@
+"""Behaviour cloning of the reference controller (`training.imitation`) and the shipped clone (issue 13)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3", reason="cloning needs the `train` extra (stable-baselines3, torch)")
+
+import chainenv  # noqa: E402
+from policies.behaviour_wrapper import Primitive  # noqa: E402
+from policies.learned import LearnedPolicy, ModelCard  # noqa: E402
+from training.clone_data import record  # noqa: E402
+from training.imitation import MEMORIES, agreement, features, fit, make_model, parse_args  # noqa: E402
+
+CLONE = Path(__file__).parent.parent / "models" / "clone_behaviours_10x1.8.zip"
+LAYOUT = chainenv.parallel_env().layout
+
+
+def _card(memory: str) -> ModelCard:
+    frame_stack, previous = MEMORIES[memory]
+    return ModelCard.for_layout(LAYOUT, "behaviours", frame_stack=frame_stack, previous_primitive=previous,
+                                schema_params="controller")
+
+
+class _Recording:
+    """Wraps a model's `predict` to keep the inputs `LearnedPolicy` builds."""
+
+    def __init__(self, model):
+        self.model, self.inputs = model, []
+
+    def predict(self, inputs, deterministic):
+        self.inputs.append(inputs.copy())
+        return self.model.predict(inputs, deterministic=deterministic)
+
+    def __getattr__(self, name):
+        return getattr(self.model, name)
+
+
+@pytest.mark.parametrize("memory", ["previous", "stack4"])
+def test_training_features_are_the_inputs_the_policy_builds_when_it_drives(memory):
+    """`features` on a learner-driven recording reproduces, row for row, what `LearnedPolicy` fed its model; a
+    second episode starts from a clean memory (zeros for the stack and the previous primitive)."""
+    card = _card(memory)
+    recording = _Recording(make_model(card, net_arch=(16,)))
+    learner = LearnedPolicy(recording, card)
+    data = record(4, 0.6, [0, 1], 6.0, learner=learner)
+    inputs = features(data, card, 4)
+    assert np.array_equal(inputs, np.concatenate(recording.inputs))
+    first_of_second = np.flatnonzero(data.episode == 1)[:4]
+    assert not inputs[first_of_second, :LAYOUT.size * (card.frame_stack - 1)].any()  # the stack's older slots
+    if card.previous_primitive:
+        assert (data.previous[first_of_second] == -1).all()
+        assert not inputs[first_of_second, -len(Primitive):].any()
+
+
+def test_fitting_learns_the_controllers_choices_better_than_chance():
+    card = _card("previous")
+    data = record(10, 0.6, [1000], 60.0)
+    model = make_model(card, net_arch=(32, 32))
+    inputs = features(data, card, 10)
+    before = agreement(model, inputs, data.primitives, data.previous)
+    losses = fit(model, inputs, data.primitives, epochs=3, batch_size=256, learning_rate=1e-3, seed=0)
+    after = agreement(model, inputs, data.primitives, data.previous)
+    assert losses[-1] < losses[0]
+    assert after["log_likelihood"] > before["log_likelihood"] and after["agreement"] > 0.9
+
+
+def test_the_shipped_clone_reproduces_the_controllers_primitive_choices_on_held_out_states():
+    """docs/learning.md reports the agreement on two held-out 2,000 s episodes; here a short one (seed 3000, used
+    by no training run), labelled by the controller driving."""
+    policy = LearnedPolicy.load(CLONE, layout=LAYOUT)
+    held_out = record(10, 1.8, [3000], 300.0)
+    result = agreement(policy.model, features(held_out, policy.card, 10), held_out.primitives, held_out.previous)
+    assert result["agreement"] >= 0.99
+    assert result["switch_rows"] > 20 and result["switch_agreement"] >= 0.5
+
+
+def test_the_clones_memory_resets_between_episodes():
+    """After `reset` the clone, sampling its primitives as it is evaluated, acts as a fresh load would on the same
+    observations and seed: its previous primitive is forgotten, and the seed fixes its draws."""
+    env = chainenv.parallel_env(n_robots=10, prey_distance=1.8)
+    used, fresh = (LearnedPolicy.load(CLONE, layout=env.layout, deterministic=False) for _ in range(2))
+    observations, _ = env.reset(seed=7)
+    used.reset(env.possible_agents, seed=7)
+    for _ in range(30):
+        observations, *_ = env.step(used.act(observations))
+    observations, _ = env.reset(seed=8)
+    used.reset(env.possible_agents, seed=8)
+    fresh.reset(env.possible_agents, seed=8)
+    for _ in range(30):
+        a, b = used.act(observations), fresh.act(observations)
+        assert all(np.array_equal(a[x], b[x]) for x in env.possible_agents)
+        observations, *_ = env.step(a)
+
+
+def test_cli_refuses_a_non_positive_size():
+    with pytest.raises(SystemExit):
+        parse_args(["--out", "x", "--epochs", "0"])

@@ -1,0 +1,261 @@
+"""Behaviour cloning, then DAgger, of the reference controller at the behaviours level (issue 13).
+
+    python -m training.imitation --out runs/clone_10x1.8 --distance 1.8 --memory previous
+
+The clone is SB3's own `ActorCriticPolicy` (PPO's "MlpPolicy") trained on the negative log-likelihood of the
+controller's primitive labels (`training.clone_data`), saved as a PPO zip with its model card, so that
+`policies.learned.LearnedPolicy` loads it like the PPO models and `training.train_ppo --resume` can fine-tune it.
+(The `imitation` package, 1.0.1, pins gymnasium ~= 0.29 and stable-baselines3 ~= 2.2.1, against this project's
+gymnasium 1.x and SB3 2.9; and its DAgger expects an expert policy of the observation alone, where the controller's
+labels need its memory synced to the learner's state every step.)
+
+The likelihood loss keeps the clone's probabilities calibrated, which matters: the controller joins a chain at the
+tail with probability P(e->c) per step and leaves it with P(c->e), so a clone run with sampled actions
+(`deterministic=False`) can reproduce those rates, where its most likely action never joins.
+
+Memory (`--memory`): 'none' (the observation alone), 'previous' (plus a one-hot of the robot's previous primitive:
+the controller's behaviour and outward/homeward flag are what it did the step before), or 'stack4' (the last four
+observations, SB3's frame stack).
+
+Writes OUT/model.zip and OUT/imitation.json (the config, per-round data sizes, losses, held-out agreement, wall time).
+With --agreement-only, measures OUT/model.zip's agreement on the held-out episodes again (OUT/agreement.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+
+import chainenv
+from policies.atomic import write_text_atomic
+from policies.behaviour_wrapper import Primitive
+from policies.learned import LearnedPolicy, ModelCard, attach_card, previous_one_hot
+from training.clone_data import Demonstrations, record
+from training.train_ppo import save_model
+
+MEMORIES = {"none": (1, False), "previous": (1, True), "stack4": (4, False)}
+"""--memory -> (frame_stack, previous_primitive) of the model card"""
+
+
+def _arg(help_text: str, default: Any) -> Any:
+    return field(default=default, metadata={"help": help_text})
+
+
+@dataclass(frozen=True)
+class ImitationConfig:
+    """One cloning run; every field but `out` is a command-line option (`--bc-seeds`, ...)."""
+
+    out: Path
+    robots: int = _arg("number of robots N", 10)
+    distance: float = _arg("nest-prey distance D in metres", 1.8)
+    memory: str = _arg("what the clone remembers: " + ", ".join(MEMORIES), "previous")
+    bc_seeds: tuple[int, ...] = _arg("env seeds of the controller-driven episodes (evaluation uses 0-49)",
+                                     tuple(range(1000, 1006)))
+    bc_time: float = _arg("seconds per controller-driven episode (an episode also ends at success)", 4000.0)
+    dagger_rounds: int = _arg("DAgger rounds after behaviour cloning (0 = BC only)", 3)
+    dagger_seeds: int = _arg("learner-driven episodes per round, on the seeds after the BC ones", 4)
+    dagger_time: float = _arg("seconds per learner-driven episode", 2000.0)
+    heldout_seeds: tuple[int, ...] = _arg("env seeds of the held-out episodes the agreement is measured on",
+                                          (2000, 2001))
+    heldout_time: float = _arg("seconds per held-out episode", 2000.0)
+    every: int = _arg("keep every k-th control step of the recordings (neighbouring steps are alike)", 2)
+    epochs: int = _arg("epochs over all the data after BC and after each DAgger round", 6)
+    batch_size: int = _arg("minibatch size", 1024)
+    learning_rate: float = _arg("Adam learning rate", 1e-3)
+    net_arch: tuple[int, ...] = _arg("hidden layer sizes of the policy network", (256, 256))
+    seed: int = _arg("seed of the network's initialisation and of the minibatch order", 0)
+
+
+class _Spaces(gymnasium.Env):
+    """The clone's spaces, to build SB3's policy with; never stepped."""
+
+    def __init__(self, input_size: int) -> None:
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (input_size,), dtype=np.float32)
+        self.action_space = gymnasium.spaces.Discrete(len(Primitive))
+
+
+def make_model(card: ModelCard, net_arch: tuple[int, ...] = (256, 256), seed: int = 0) -> PPO:
+    """An untrained PPO model carrying `card`, whose policy network the cloning trains."""
+    model = PPO("MlpPolicy", _Spaces(card.input_size), policy_kwargs={"net_arch": list(net_arch)}, seed=seed,
+                device="cpu")
+    attach_card(model, card)
+    return model
+
+
+def features(data: Demonstrations, card: ModelCard, n_robots: int) -> np.ndarray:
+    """(m, card.input_size) the model's input for each recorded row, as `LearnedPolicy` builds it when it acts:
+    the last frame_stack observations of the robot (oldest first, zeros before its episode's first step), then the
+    previous primitive's one-hot. Rows are robot-steps with `n_robots` robots interleaved per step."""
+    parts = []
+    for back in reversed(range(card.frame_stack)):
+        shifted = np.zeros_like(data.observations)
+        rows = np.arange(back * n_robots, len(data))
+        same = data.episode[rows] == data.episode[rows - back * n_robots]
+        shifted[rows[same]] = data.observations[rows[same] - back * n_robots]
+        parts.append(shifted)
+    if card.previous_primitive:
+        parts.append(previous_one_hot(data.previous))
+    return np.concatenate(parts, axis=1)
+
+
+def fit(model: PPO, inputs: np.ndarray, labels: np.ndarray, epochs: int, batch_size: int, learning_rate: float,
+        seed: int) -> list[float]:
+    """Minimise the policy's negative log-likelihood of `labels`; returns the mean loss per epoch."""
+    policy = model.policy
+    optimiser = torch.optim.Adam(policy.parameters(), lr=learning_rate)
+    generator = np.random.default_rng(seed)
+    x, y = torch.as_tensor(inputs, dtype=torch.float32), torch.as_tensor(labels, dtype=torch.int64)
+    losses = []
+    policy.set_training_mode(True)
+    for _ in range(epochs):
+        order = torch.as_tensor(generator.permutation(len(y)))
+        total = 0.0
+        for start in range(0, len(y), batch_size):
+            batch = order[start:start + batch_size]
+            loss = -policy.get_distribution(x[batch]).log_prob(y[batch]).mean()
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            total += loss.item() * len(batch)
+        losses.append(total / len(y))
+    policy.set_training_mode(False)
+    return losses
+
+
+def agreement(model: PPO, inputs: np.ndarray, labels: np.ndarray, previous: np.ndarray) -> dict[str, Any]:
+    """How often the clone's most likely primitive is the controller's label: on all rows, on the rows where the
+    controller switched primitive (label != previous), per label and per switch (with the clone's mean probability
+    of the switch: the controller joins a chain at its tail with P(e->c) per step, which no most-likely choice
+    reproduces); plus the mean log-likelihood."""
+    with torch.no_grad():
+        distribution = model.policy.get_distribution(torch.as_tensor(inputs, dtype=torch.float32))
+        probs = distribution.distribution.probs.numpy()
+    best = probs.argmax(axis=1)
+    hit = best == labels
+    switched = labels != previous
+    switches = {}
+    for before, after in sorted(set(zip(previous[switched].tolist(), labels[switched].tolist()))):
+        rows = switched & (previous == before) & (labels == after)
+        name = f"{Primitive(before).name if before >= 0 else 'START'}->{Primitive(after).name}"
+        switches[name] = {"rows": int(rows.sum()), "agreement": float(hit[rows].mean()),
+                          "mean_probability": float(probs[rows, after].mean())}
+    return {"rows": int(len(labels)), "agreement": float(hit.mean()),
+            "switch_rows": int(switched.sum()), "switch_agreement": float(hit[switched].mean()),
+            "log_likelihood": float(np.log(probs[np.arange(len(labels)), labels] + 1e-12).mean()),
+            "per_label": {p.name: float(hit[labels == p].mean()) for p in Primitive if (labels == p).any()},
+            "per_switch": switches}
+
+
+def _thin(data: Demonstrations, every: int, n_robots: int) -> Demonstrations:
+    step = np.arange(len(data)) // n_robots
+    return data.subset(np.flatnonzero(step % every == 0))
+
+
+def train(cfg: ImitationConfig) -> Path:
+    """BC on controller-driven episodes, then `dagger_rounds` rounds of learner-driven episodes labelled by the
+    controller, training on all data gathered so far after each; saves OUT/model.zip and OUT/imitation.json."""
+    started = time.time()
+    torch.set_num_threads(1)
+    frame_stack, previous_primitive = MEMORIES[cfg.memory]
+    layout = chainenv.parallel_env(n_robots=cfg.robots, prey_distance=cfg.distance).layout
+    card = ModelCard.for_layout(layout, "behaviours", frame_stack=frame_stack, previous_primitive=previous_primitive,
+                                schema_params="controller")
+    model = make_model(card, cfg.net_arch, cfg.seed)
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    path = cfg.out / "model.zip"
+    heldout = record(cfg.robots, cfg.distance, list(cfg.heldout_seeds), cfg.heldout_time)
+    heldout_inputs = features(heldout, card, cfg.robots)
+    data = _thin(record(cfg.robots, cfg.distance, list(cfg.bc_seeds), cfg.bc_time), cfg.every, cfg.robots)
+    log: dict[str, Any] = {"config": _jsonable(cfg), "card": asdict(card), "rounds": []}
+    next_seed = max(cfg.bc_seeds) + 1
+    for round_index in range(cfg.dagger_rounds + 1):
+        if round_index:
+            learner = LearnedPolicy(model, card, deterministic=False)
+            seeds = list(range(next_seed, next_seed + cfg.dagger_seeds))
+            next_seed += cfg.dagger_seeds
+            driven = record(cfg.robots, cfg.distance, seeds, cfg.dagger_time, learner=learner)
+            learner_heldout = agreement(model, features(driven, card, cfg.robots), driven.primitives, driven.previous)
+            data = Demonstrations.concatenate([data, _thin(driven, cfg.every, cfg.robots)])
+        losses = fit(model, features(data, card, cfg.robots), data.primitives, cfg.epochs, cfg.batch_size,
+                     cfg.learning_rate, cfg.seed + round_index)
+        entry = {"round": round_index, "rows": len(data), "agent_steps_recorded": _agent_steps(data, cfg.every),
+                 "losses": losses, "heldout": agreement(model, heldout_inputs, heldout.primitives, heldout.previous),
+                 "wall_s": time.time() - started}
+        if round_index:  # the learner's own states of this round, labelled, before it trained on them
+            entry["learner_states_before_training"] = learner_heldout
+        log["rounds"].append(entry)
+        print(json.dumps({k: v for k, v in entry.items() if k != "losses"}), flush=True)
+        save_model(model, path)
+    log["wall_s"] = time.time() - started
+    write_text_atomic(cfg.out / "imitation.json", json.dumps(log, indent=2) + "\n")
+    return path
+
+
+def _agent_steps(data: Demonstrations, every: int) -> int:
+    """Robot control steps recorded (before thinning) for the rows in `data`."""
+    return len(data) * every
+
+
+def _jsonable(cfg: ImitationConfig) -> dict[str, Any]:
+    return {k: str(v) if isinstance(v, Path) else v for k, v in asdict(cfg).items()}
+
+
+def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
+    """The run's config, and whether only its held-out agreement is wanted (--agreement-only)."""
+    parser = argparse.ArgumentParser(prog="python -m training.imitation", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    defaults = ImitationConfig(out=Path("runs/clone"))
+    parser.add_argument("--out", type=Path, required=True, help="run folder (model.zip, imitation.json)")
+    parser.add_argument("--agreement-only", action="store_true", help="measure OUT/model.zip's held-out agreement "
+                        "again instead of training")
+    for f in fields(ImitationConfig):
+        if f.name == "out":
+            continue
+        value, option = getattr(defaults, f.name), "--" + f.name.replace("_", "-")
+        if isinstance(value, tuple):
+            parser.add_argument(option, type=type(value[0]), nargs="+", default=value, help=f.metadata["help"])
+        else:
+            parser.add_argument(option, type=type(value), default=value, help=f.metadata["help"],
+                                choices=tuple(MEMORIES) if f.name == "memory" else None)
+    args = vars(parser.parse_args(argv))
+    agreement_only = args.pop("agreement_only")
+    args = {name: tuple(value) if isinstance(value, list) else value for name, value in args.items()}
+    for name, value in args.items():
+        smallest = 0 if name == "dagger_rounds" else 1e-12  # seeds may be anything; other numbers are sizes
+        if isinstance(value, (int, float)) and name != "seed" and value < smallest:
+            parser.error(f"argument --{name.replace('_', '-')}: must be {'>= 0' if smallest == 0 else 'positive'}, "
+                         f"got {value}")
+    return ImitationConfig(**args), agreement_only
+
+
+def heldout_agreement(cfg: ImitationConfig) -> dict[str, Any]:
+    """`agreement` of the run's saved OUT/model.zip on its held-out episodes (controller-driven); writes
+    OUT/agreement.json."""
+    policy = LearnedPolicy.load(cfg.out / "model.zip")
+    heldout = record(cfg.robots, cfg.distance, list(cfg.heldout_seeds), cfg.heldout_time)
+    result = agreement(policy.model, features(heldout, policy.card, cfg.robots), heldout.primitives,
+                       heldout.previous)
+    write_text_atomic(cfg.out / "agreement.json", json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    cfg, agreement_only = parse_args(argv)
+    if agreement_only:
+        print(json.dumps(heldout_agreement(cfg), indent=2))
+    else:
+        train(cfg)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
