@@ -95,11 +95,14 @@ def attach_card(model: Any, card: ModelCard) -> None:
 class LearnedPolicy:
     """A shared-parameter SB3 policy applied to every robot; deterministic actions unless told otherwise."""
 
-    def __init__(self, model: Any, card: ModelCard, deterministic: bool = True) -> None:
+    def __init__(self, model: Any, card: ModelCard, deterministic: bool = True, min_probability: float = 0.0) -> None:
+        if not isinstance(min_probability, (int, float)) or not 0.0 <= min_probability < 1.0:
+            raise ValueError(f"min_probability = {min_probability!r} must be a number in [0, 1)")
         _check_spaces(model, card)
         self.model = model
         self.card = card
         self.deterministic = deterministic
+        self.min_probability = float(min_probability)  # sampling: primitives less likely than this are never drawn
         self._executor = (BehaviourExecutor(card.layout, SCHEMA_PARAMS[card.schema_params])
                           if card.action_level == "behaviours" else None)
         self.agents: list[str] = []
@@ -110,7 +113,7 @@ class LearnedPolicy:
 
     @classmethod
     def load(cls, path: str | Path, layout: ObservationLayout | None = None,
-             deterministic: bool = True) -> LearnedPolicy:
+             deterministic: bool = True, min_probability: float = 0.0) -> LearnedPolicy:
         """Load a PPO zip; with `layout` (e.g. `env.layout`), refuse a model made for another layout."""
         from stable_baselines3 import PPO
 
@@ -125,7 +128,7 @@ class LearnedPolicy:
         if layout is not None and layout != card.layout:
             raise ValueError(f"{path} was trained for observation layout {_describe(card.layout)}, "
                              f"the env's layout is {_describe(layout)}")
-        return cls(model, card, deterministic)
+        return cls(model, card, deterministic, min_probability)
 
     @property
     def choices(self) -> np.ndarray | None:
@@ -173,7 +176,9 @@ class LearnedPolicy:
         with torch.no_grad():
             distribution = self.model.policy.get_distribution(torch.as_tensor(inputs, dtype=torch.float32))
             probs = distribution.distribution.probs.numpy()
-        draws = self._rng.random((len(probs), 1))
+        rare = (probs < self.min_probability) & (probs < probs.max(axis=1, keepdims=True))  # keep the likeliest
+        probs = np.where(rare, 0.0, probs)
+        draws = self._rng.random((len(probs), 1)) * probs.sum(axis=1, keepdims=True)
         return np.minimum((np.cumsum(probs, axis=1) <= draws).sum(axis=1), len(Primitive) - 1)
 
     def _model_input(self, obs: np.ndarray) -> np.ndarray:
@@ -200,10 +205,12 @@ class LearnedPolicy:
 
 
 def from_file(seed: int | None = None, path: str = "", digest: str = "", deterministic: bool = True,
-              torch_threads: int = 1) -> LearnedPolicy:
+              min_probability: float = 0.0, torch_threads: int = 1) -> LearnedPolicy:
     """Factory for `evaluation` specs (`policies.learned.from_file:path=models/x.zip,digest=sha256-1a2b3c4d5e6f`);
     the trial's policy seed reaches the policy through `reset` (and fixes a stochastic policy's sampled primitives:
-    `deterministic=0` samples, as the clones of the controller are evaluated).
+    `deterministic=0` samples, as the clones of the controller are evaluated; `min_probability` then drops the
+    primitives less likely than it, so that the small leftover probabilities of a confident clone do not break a
+    chain now and then).
 
     `digest`, 'sha256-' and a prefix (12 hex digits or more) of the file's SHA-256 (`file_digest`), pins the model:
     a results DB keys trials by the spec, so without it a retrained file at the same path would reuse the old
@@ -222,7 +229,7 @@ def from_file(seed: int | None = None, path: str = "", digest: str = "", determi
     if deterministic not in (True, False):  # a spec's 'deterministic=0' arrives as the int 0
         raise ValueError(f"deterministic = {deterministic!r} must be true or false (1 or 0 in a spec)")
     torch.set_num_threads(torch_threads)
-    return LearnedPolicy.load(path, deterministic=bool(deterministic))
+    return LearnedPolicy.load(path, deterministic=bool(deterministic), min_probability=min_probability)
 
 
 def file_digest(path: str | Path) -> str:

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import chainenv
+from chainenv.layout import BLOB_VALID
 from policies import ChainController
 from policies.behaviour_wrapper import BehaviourExecutor, Primitive
 from policies.controller import CHAIN, EXPLORE, FINISHED, SEARCH
@@ -83,14 +84,26 @@ def test_sync_puts_the_controller_in_the_state_of_the_learners_previous_primitiv
     assert controller.follow.tolist() == [2, 3, 1, 2, 1, 2]  # -1 and an executor colour of 0 keep the controller's
 
 
-def test_learner_driven_recording_labels_every_step_and_saves_round_trip(tmp_path):
-    """DAgger's data: a learner that always searches drives; the synced controller still labels explore when a
-    chain colour comes in view."""
-    always_search = lambda obs, previous: np.zeros(len(obs), dtype=np.int64)  # noqa: E731
-    data = record(6, 0.6, [0, 1], 30.0, learner=always_search)
+def test_learner_driven_recording_is_labelled_from_the_learners_state_and_saves_round_trip(tmp_path):
+    """DAgger's data: an (untrained) clone drives; each row's previous primitive is the learner's own choice, and a
+    robot whose previous primitive was SEARCH and that sees a chain colour is labelled as the controller's searcher
+    would go on: explore (outward, or the prey approach)."""
+    pytest.importorskip("stable_baselines3", reason="a learner needs the `train` extra")
+    from policies.learned import LearnedPolicy, ModelCard
+    from training.imitation import make_model
+
+    env = chainenv.parallel_env(n_robots=6, prey_distance=0.6)
+    card = ModelCard.for_layout(env.layout, "behaviours", previous_primitive=True, schema_params="controller")
+    learner = LearnedPolicy(make_model(card, net_arch=(8,), seed=1), card, deterministic=False)
+    data = record(6, 0.6, [0, 1], 30.0, learner=learner)
     assert len(data) == 2 * 6 * 250 and set(data.episode.tolist()) == {0, 1}
-    assert set(data.previous.tolist()) == {-1, int(Primitive.SEARCH)}
-    assert (data.primitives == Primitive.OUTWARD).any()  # the nest is a chain member in view
+    first_steps = np.r_[0:6, 1500:1506]  # the rows of each episode's first step
+    assert (data.previous[first_steps] == -1).all() and (np.delete(data.previous, first_steps) >= 0).all()
+    valid = [env.layout.blobs(colour).start + BLOB_VALID for colour in ("blue", "green", "yellow")]
+    chain_seen = data.observations[:, valid].max(axis=1) > 0.5
+    searched = (data.previous == Primitive.SEARCH) & chain_seen
+    assert searched.sum() > 10
+    assert np.isin(data.primitives[searched], (Primitive.OUTWARD, Primitive.APPROACH_PREY)).all()
     data.save(tmp_path / "d.npz")
     loaded = Demonstrations.load(tmp_path / "d.npz")
     assert all(np.array_equal(getattr(loaded, name), getattr(data, name)) for name in vars(data))

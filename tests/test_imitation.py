@@ -97,3 +97,20 @@ def test_the_clones_memory_resets_between_episodes():
 def test_cli_refuses_a_non_positive_size():
     with pytest.raises(SystemExit):
         parse_args(["--out", "x", "--epochs", "0"])
+
+
+def test_sampling_with_a_probability_floor_never_draws_a_rare_primitive():
+    """With `min_probability` just under 1 the sampling clone takes its most likely primitive, as the deterministic
+    one does; a floor outside [0, 1) is refused."""
+    env = chainenv.parallel_env(n_robots=10, prey_distance=1.8)
+    floored = LearnedPolicy.load(CLONE, layout=env.layout, deterministic=False, min_probability=0.999)
+    greedy = LearnedPolicy.load(CLONE, layout=env.layout)
+    observations, _ = env.reset(seed=9)
+    floored.reset(env.possible_agents, seed=9)
+    greedy.reset(env.possible_agents, seed=9)
+    for _ in range(40):
+        a, b = floored.act(observations), greedy.act(observations)
+        assert all(np.array_equal(a[x], b[x]) for x in env.possible_agents)
+        observations, *_ = env.step(a)
+    with pytest.raises(ValueError, match="min_probability"):
+        LearnedPolicy.load(CLONE, min_probability=1.0)

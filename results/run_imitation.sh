@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Issue 13, first half: clone the reference controller at the behaviours level (docs/learning.md, Imitation).
+#   results/run_imitation.sh train     # the three memories (previous primitive with DAgger; none and stack4 BC only)
+#   results/run_imitation.sh compare   # the shipped clone against the controller with the paper's pair
+# One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
+# the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=results/learning/imitation
+db=$out/compare.db
+clone=models/clone_behaviours_10x1.8.zip
+case "${1:-}" in
+train)
+    .venv/bin/python -m training.imitation --out runs/clone_prev_10x1.8 --memory previous
+    .venv/bin/python -m training.imitation --out runs/clone_none_10x1.8 --memory none --dagger-rounds 0
+    .venv/bin/python -m training.imitation --out runs/clone_stack4_10x1.8 --memory stack4 --dagger-rounds 0
+    mkdir -p "$out/training"
+    for run in prev none stack4; do cp "runs/clone_${run}_10x1.8/imitation.json" "$out/training/clone_${run}.json"; done
+    .venv/bin/python -m training.imitation --out runs/clone_prev_10x1.8 --agreement-only  # per-switch agreement
+    cp runs/clone_prev_10x1.8/agreement.json "$out/training/clone_prev_agreement.json"
+    cp runs/clone_prev_10x1.8/model.zip "$clone"
+    ;;
+compare)
+    # the paper's pair exactly (policies.PAPER_PAIR: 2^-3, 2^-8); the clone samples its primitives (deterministic=0),
+    # seeded by the trial's policy seed; at D = 1.8 also with primitives under probability 0.002 never drawn (half
+    # of P(c->e), so that leaving a chain stays possible)
+    reference="reference:p_explore_to_chain=0.125,p_chain_to_explore=0.00390625"
+    learned="policies.learned.from_file:path=$clone,digest=sha256-$(sha256sum "$clone" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies "$reference" "$learned" "$learned,min_probability=0.002" \
+        --setups 10x1.8 --seeds 0-9 --time-limit 10000 --db "$db" --out "$out/10x1.8" --workers 1 --no-progress
+    .venv/bin/python -m evaluation compare --policies "$reference" "$learned" --setups 10x0.6 --seeds 0-4 \
+        --time-limit 10000 --db "$db" --out "$out/10x0.6" --workers 1 --no-progress
+    ;;
+*)
+    echo "usage: $0 train|compare" >&2
+    exit 2
+    ;;
+esac
