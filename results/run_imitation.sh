@@ -2,6 +2,7 @@
 # Issue 13, first half: clone the reference controller at the behaviours level (docs/learning.md, Imitation).
 #   results/run_imitation.sh train     # the three memories (previous primitive with DAgger; none and stack4 BC only)
 #   results/run_imitation.sh compare   # the shipped clone against the controller with the paper's pair
+#   results/run_imitation.sh floor     # the clone sampling with a probability floor, at (10, 1.8)
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -22,17 +23,26 @@ train)
     ;;
 compare)
     # the paper's pair exactly (policies.PAPER_PAIR: 2^-3, 2^-8); the clone samples its primitives (deterministic=0),
-    # seeded by the trial's policy seed; at D = 1.8 also with primitives under probability 0.002 never drawn (half
-    # of P(c->e), so that leaving a chain stays possible)
+    # seeded by the trial's policy seed
     reference="reference:p_explore_to_chain=0.125,p_chain_to_explore=0.00390625"
     learned="policies.learned.from_file:path=$clone,digest=sha256-$(sha256sum "$clone" | cut -c1-12),deterministic=0"
-    .venv/bin/python -m evaluation compare --policies "$reference" "$learned" "$learned,min_probability=0.002" \
-        --setups 10x1.8 --seeds 0-9 --time-limit 10000 --db "$db" --out "$out/10x1.8" --workers 1 --no-progress
-    .venv/bin/python -m evaluation compare --policies "$reference" "$learned" --setups 10x0.6 --seeds 0-4 \
-        --time-limit 10000 --db "$db" --out "$out/10x0.6" --workers 1 --no-progress
+    for setup in "10x1.8 0-9" "10x0.6 0-4"; do
+        read -r nxd seeds <<< "$setup"
+        .venv/bin/python -m evaluation compare --policies "$reference" "$learned" --setups "$nxd" --seeds "$seeds" \
+            --time-limit 10000 --db "$db" --out "$out/$nxd" --workers 1 --no-progress
+    done
+    ;;
+floor)
+    # primitives under probability 0.002 never drawn (half of P(c->e), so that leaving a chain stays possible).
+    # The sampling floor was added to policies/learned.py after the comparison above had run, which changed the code
+    # version, so its trials are in a DB of their own (the controller's code is the same; the clone's differs by
+    # the floor only)
+    learned="policies.learned.from_file:path=$clone,digest=sha256-$(sha256sum "$clone" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies "$learned,min_probability=0.002" --setups 10x1.8 --seeds 0-9 \
+        --time-limit 10000 --db "$out/floor.db" --out "$out/floor" --workers 1 --no-progress
     ;;
 *)
-    echo "usage: $0 train|compare" >&2
+    echo "usage: $0 train|compare|floor" >&2
     exit 2
     ;;
 esac
