@@ -5,7 +5,8 @@
 # The stored trials were made by commit 937fe29 (code digest 45b90efad2ff). A later commit changed the numpy
 # reference (not the kernels the engine runs), so its digest differs and the DB refuses it: resume from a snapshot
 # of that commit (git worktree add --detach ../exp 937fe29; run this script there with the DB copied in), or start
-# a new DB with the current code.
+# a new DB with the current code. Session 4 resumed it that way (setups 15x1.2 onwards, --workers 1): (15, 1.2)
+# finished, (20, 1.2) begun; the per-setup races are independent, so the setup order may change between runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 .venv/bin/python -m evaluation race --pairs paper --seeds 1000-1099 --block 5 --first-test 10 --engine compiled \
