@@ -88,8 +88,13 @@ def test_the_clones_memory_resets_between_episodes():
     observations, _ = env.reset(seed=8)
     used.reset(env.possible_agents, seed=8)
     fresh.reset(env.possible_agents, seed=8)
-    for _ in range(30):
-        a, b = used.act(observations), fresh.act(observations)
+    assert_same_actions(env, observations, used, fresh, steps=30)
+
+
+def assert_same_actions(env, observations: dict, first, second, steps: int) -> None:
+    """Step `env` by `first`'s actions for `steps` steps, requiring `second` to give the same actions each step."""
+    for _ in range(steps):
+        a, b = first.act(observations), second.act(observations)
         assert all(np.array_equal(a[x], b[x]) for x in env.possible_agents)
         observations, *_ = env.step(a)
 
@@ -108,9 +113,6 @@ def test_sampling_with_a_probability_floor_never_draws_a_rare_primitive():
     observations, _ = env.reset(seed=9)
     floored.reset(env.possible_agents, seed=9)
     greedy.reset(env.possible_agents, seed=9)
-    for _ in range(40):
-        a, b = floored.act(observations), greedy.act(observations)
-        assert all(np.array_equal(a[x], b[x]) for x in env.possible_agents)
-        observations, *_ = env.step(a)
+    assert_same_actions(env, observations, floored, greedy, steps=40)
     with pytest.raises(ValueError, match="min_probability"):
         LearnedPolicy.load(CLONE, min_probability=1.0)

@@ -31,7 +31,7 @@ from chainenv.env import ChainEnv
 from policies.behaviour_kernels import BatchBehaviours
 from policies.behaviour_wrapper import BehaviourActions
 from policies.learned import ACTION_LEVELS
-from training.vec_env import slot_info, slot_seeds
+from training.vec_env import slot_actions, slot_info, slot_seeds
 
 class EngineVecEnv(VecEnv):
     """One env per config (one N; D may differ) in the compiled engine, as envs x N SB3 slots."""
@@ -86,12 +86,8 @@ class EngineVecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         """Keep one action per slot: wheels (envs x N, 6) numbers, behaviours (envs x N,) primitives. A wrong
         shape is refused here, a non-finite action or a choice that is no primitive at the step, naming the slot."""
-        actions = np.asarray(actions)
-        expected = (self.num_envs, *self.action_space.shape)
-        if actions.shape != expected:
-            raise ValueError(f"actions of shape {actions.shape}: expected {expected} (one action per slot: "
-                             f"{self.batch.size} envs x {self.n_agents} robots)")
-        self._actions = actions
+        self._actions = slot_actions(actions, self.num_envs, self.action_space.shape,
+                                     f"{self.batch.size} envs x {self.n_agents} robots")
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:

@@ -64,12 +64,8 @@ class ParallelVecEnv(VecEnv):
         self.reset_infos[self._slots(copy)] = [dict(infos.get(a, {})) for a in self.agents]
 
     def step_async(self, actions: np.ndarray) -> None:
-        actions = np.asarray(actions)
-        expected = (self.num_envs, *self.action_space.shape)
-        if actions.shape != expected:
-            raise ValueError(f"actions of shape {actions.shape}: expected {expected} (one action per slot: "
-                             f"{len(self.copies)} copies x {self.n_agents} robots)")
-        self._actions = actions
+        self._actions = slot_actions(actions, self.num_envs, self.action_space.shape,
+                                     f"{len(self.copies)} copies x {self.n_agents} robots")
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
@@ -148,6 +144,16 @@ def slot_seeds(seed: int | None, num_envs: int, n_agents: int) -> list[int]:
     if seed is None:
         seed = int(np.random.randint(0, np.iinfo(np.uint32).max, dtype=np.uint32))
     return [seed + i // n_agents for i in range(num_envs)]
+
+
+def slot_actions(actions: np.ndarray, num_envs: int, action_shape: tuple[int, ...], slots: str) -> np.ndarray:
+    """`actions` as an array of one action per slot; a wrong shape raises ValueError naming the expected one
+    (`slots` says how the slots are made up, e.g. "8 copies x 10 robots")."""
+    actions = np.asarray(actions)
+    expected = (num_envs, *action_shape)
+    if actions.shape != expected:
+        raise ValueError(f"actions of shape {actions.shape}: expected {expected} (one action per slot: {slots})")
+    return actions
 
 
 def slot_info(info: dict, terminated: bool, truncated: bool, observation: np.ndarray) -> dict[str, Any]:
