@@ -174,9 +174,10 @@ def build_parser() -> argparse.ArgumentParser:
     failures.add_argument("--time-limit", type=positive(float), default=10_000.0)
     failures.add_argument("--out", required=True, type=Path, help="folder: failures.jsonl (resumed) and failures.md")
     failures.add_argument("--workers", type=positive(int), help="worker processes (default: one per core)")
-    paired = sub.add_parser("paired", help="paired before/after comparison of two `failures` runs (same seeds)")
-    paired.add_argument("before", type=Path, help="failures.jsonl of the run before the change")
-    paired.add_argument("after", type=Path, help="failures.jsonl of the run after it")
+    paired = sub.add_parser("paired", help="paired before/after comparison of two runs (same seeds): `failures` "
+                            "files or results DBs")
+    paired.add_argument("before", type=Path, help="failures.jsonl or results DB (.db) of the run before the change")
+    paired.add_argument("after", type=Path, help="failures.jsonl or results DB (.db) of the run after it")
     paired.add_argument("--out", type=Path, help="also write the Markdown table here")
     export = sub.add_parser("export", help="trials and samples to CSV or Parquet")
     export.add_argument("db", type=Path)
@@ -289,7 +290,10 @@ def _paired(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     for name in ("before", "after"):
         if not getattr(args, name).is_file():
             parser.error(f"argument {name}: {getattr(args, name)} is not a file")
-    text = markdown(args.before, args.after)
+    try:
+        text = markdown(args.before, args.after)
+    except ValueError as error:
+        parser.error(str(error))
     if args.out:
         write_text_atomic(args.out, text)
     print(text, end="")

@@ -3,7 +3,8 @@
 Success: the two rates, their difference with a 95 % paired-bootstrap interval over seeds, and the exact McNemar
 test (two-sided binomial test on the discordant seeds). Completion time: on the seeds where both succeeded, the
 median of the per-seed log ratio and a two-sided paired sign-flip permutation test of its mean.
-Each run is a `failures.jsonl` of `python -m evaluation failures` (one record per trial).
+Each run is a `failures.jsonl` of `python -m evaluation failures` (one record per trial) or a results DB holding one
+policy per setup (a sweep of one controller version).
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from evaluation.failure_report import read_records
+from evaluation.setups import Setup
 from evaluation.stats import BOOTSTRAP_SEED
+from evaluation.store import Store
 
 RESAMPLES = 20_000  # bootstrap draws and sign flips: more than a report's medians need, for p-values near 0.05
 
@@ -79,9 +82,33 @@ def compare_runs(before: list[dict], after: list[dict], name: str = "success") -
     return rows
 
 
+def db_records(path: Path) -> list[dict]:
+    """A results DB's finished trials as comparison records; refuses a DB with two policies, parameter sets or code
+    versions in one setup (their seeds would pair with themselves)."""
+    with Store(path, read_only=True) as store:
+        rows = store.trials("status = 'ok'")
+    runs: dict[str, set[tuple]] = defaultdict(set)
+    records = []
+    for row in rows:
+        setup = Setup(row["n_robots"], row["prey_distance"]).label
+        runs[setup].add((row["policy"], row["params"], row["code_version"], row["time_limit"]))
+        records.append({"setup": setup, **{k: row[k] for k in ("seed", "success", "completion_time",
+                                                                "tolerant_success", "tolerant_completion_time")}})
+    mixed = sorted(s for s, r in runs.items() if len(r) > 1)
+    if mixed:
+        raise ValueError(f"{path} holds more than one policy, parameter set, code version or time limit in setup(s) "
+                         f"{', '.join(mixed)}; compare DBs of one run each")
+    return records
+
+
+def run_records(path: Path) -> list[dict]:
+    """The records of a failures file (.jsonl) or a results DB (.db)."""
+    return db_records(path) if path.suffix == ".db" else read_records(path)
+
+
 def markdown(before: Path, after: Path) -> str:
-    """The comparison of two failures files as a Markdown table, strict and tolerant path test."""
-    a, b = read_records(before), read_records(after)
+    """The comparison of two runs (failures files or results DBs) as a Markdown table, strict and tolerant."""
+    a, b = run_records(before), run_records(after)
     lines = [f"# Paired comparison: `{before}` -> `{after}`", "",
              "| path test | setup | seeds | success before | success after | difference [95 % CI] | McNemar p | "
              "both succeed | completion after / before (median ratio) | permutation p |",

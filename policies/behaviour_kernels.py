@@ -89,7 +89,7 @@ def _build(digest: int) -> None:
             if choice == SEARCH:
                 x, y = ck._search_walk(obs, i, turn_steps, turn_sign, starts, signs, front_ir, c[ck.OBSTACLE_IR])
             elif (choice == OUTWARD or choice == HOMEWARD) and tracked:  # the homeward explorer's orbit alone
-                x, y = ck._explore(obs, i, ir_count, k, f, True, circle_sign[i], c[ck.ORBIT_RADIUS])
+                x, y = ck._circle(obs, i, ir_count, k, f, circle_sign[i], c[ck.ORBIT_RADIUS])
             elif choice == HOLD:
                 x, y = ck._hold_chain(obs, i, ir_count, k, f, c) if tracked else (0.0, 0.0)
             elif choice == APPROACH_PREY and ck._sees(obs, i, ir_count, k, ck.RED):

@@ -168,8 +168,8 @@ class ChainController:
         prey_seen = p.seen[:, RED]  # Fig. 4's prey transitions hold for every explorer, homeward ones too
         finish = explore & prey_seen & (p.distance[:, RED] < PREY_FINISH_DISTANCE)
         self._become(finish, FINISHED)
-        # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer heads for it and joins as the
-        # next member of the chain it follows where it would otherwise leave `prey_join_distance` of that member.
+        # Prey farther than 0.30 m (paper 4, Explore -> Chain (ii)): the explorer joins as the next member of the
+        # chain it follows, once that member is measured farther than `prey_join_distance` (default 0: at once).
         join_at_prey = (explore & prey_seen & ~finish & p.sees(self.follow)
                         & (p.distance_to(self.follow) > self.model.prey_join_distance))
         self._become(join_at_prey, CHAIN)
@@ -179,14 +179,14 @@ class ChainController:
         outward = explore & ~self.homeward
         ahead = next_led(self.follow)
         reached = p.distance_to(self.follow) < REACHED  # passing the followed member: go on to the next
-        advance = outward & (reached | ~p.sees(self.follow)) & p.sees(ahead)
+        advance = outward & (reached | ~p.sees(self.follow)) & p.linked(self.follow, ahead, schemas.SUCCESSOR_DISTANCE)
         self.follow[advance] = ahead[advance]
         # the tail is reached when the followed member is the only chain member in view (paper 4)
         at_tail = outward & ~advance & p.sees(self.follow) & (p.chain_count == 1)
         self._become(at_tail & (join_draw < self.p_explore_to_chain), CHAIN)
         homeward = explore & self.homeward
         behind = previous_led(self.follow)
-        back = homeward & (reached | ~p.sees(self.follow)) & p.sees(behind)
+        back = homeward & (reached | ~p.sees(self.follow)) & p.linked(self.follow, behind, schemas.SUCCESSOR_DISTANCE)
         self.follow[back] = behind[back]
         at_nest = (homeward & ~back & (self.follow == Led.BLUE) & (p.distance_to(self.follow) < NEST_ARRIVAL)
                    & ~p.seen[:, Led.YELLOW])
@@ -230,11 +230,12 @@ class ChainController:
                                    self._rng)
 
     def _explore(self, p: Perception) -> np.ndarray:
-        """Pass round the followed chain member at `orbit_radius`, outward to the tail or homeward to the nest; an
-        outward explorer heads for a prey in view (to finish next to it). A homeward one does not: "In case a robot
+        """Move along the chain (paper 4: "an explorer moves along a chain towards its tail"): round the followed
+        member, at `orbit_radius`, to its far side from the neighbour it came from, outward or homeward. An outward
+        explorer heads for a prey in view (to finish next to it). A homeward one does not: "In case a robot
         becomes an explorer by leaving a chain, it moves back to the nest" (paper 4)."""
-        along = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
-                                      self.model.orbit_radius)
+        came_from = np.where(self.homeward, next_led(self.follow), previous_led(self.follow))
+        along = schemas.pass_along(p, self.follow, came_from, self.circle_sign, self.model.orbit_radius)
         to_prey = p.seen[:, RED] & ~self.homeward
         return np.where(to_prey[:, None], schemas.approach(p.direction[:, RED]), along)
 

@@ -100,7 +100,7 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
                 behaviour[i] = SEARCH
             else:
                 _explore_transition(obs, i, ir_count, k, behaviour, follow, homeward, nearest_chain, join_draw[i],
-                                    p_join, prey_finish, reached_below, nest_arrival, prey_join)
+                                    p_join, prey_finish, reached_below, nest_arrival, prey_join, successor_distance)
         else:  # CHAIN or FINISHED
             f = follow[i]
             if not _sees(obs, i, ir_count, k, f):
@@ -137,7 +137,8 @@ def nearest_chain_led(obs: np.ndarray, i: int, ir_count: int, k: int) -> int:
 @_jit
 def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
                         homeward: np.ndarray, nearest_chain: int, join_draw: float, p_join: float,
-                        prey_finish: float, reached_below: float, nest_arrival: float, prey_join: float) -> None:
+                        prey_finish: float, reached_below: float, nest_arrival: float, prey_join: float,
+                        successor_distance: float) -> None:
     """One explorer that sees a chain colour: finish, join at the prey, go on along the chain, join at the tail,
     or arrive at the nest (`ChainController._explore_transitions`)."""
     if _sees(obs, i, ir_count, k, RED):
@@ -154,13 +155,13 @@ def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviou
     reached = _distance_to(obs, i, ir_count, k, f) < reached_below
     if not homeward[i]:
         ahead = _next_led(f)
-        if (reached or not sees_followed) and _sees(obs, i, ir_count, k, ahead):
+        if (reached or not sees_followed) and _linked(obs, i, ir_count, k, f, ahead, successor_distance):
             follow[i] = ahead
         elif sees_followed and _chain_count(obs, i, ir_count, k) == 1 and join_draw < p_join:
             behaviour[i] = CHAIN
     else:
         behind = _previous_led(f)
-        if (reached or not sees_followed) and _sees(obs, i, ir_count, k, behind):
+        if (reached or not sees_followed) and _linked(obs, i, ir_count, k, f, behind, successor_distance):
             follow[i] = behind
         elif (f == BLUE and _distance_to(obs, i, ir_count, k, f) < nest_arrival
               and not _sees(obs, i, ir_count, k, YELLOW)):
@@ -192,7 +193,8 @@ def act(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: n
         if b == SEARCH:
             x, y = _search_walk(obs, i, turn_steps, turn_sign, turn_starts, turn_signs, front_ir, c[OBSTACLE_IR])
         elif b == EXPLORE:
-            x, y = _explore(obs, i, ir_count, k, f, homeward[i], circle_sign[i], c[ORBIT_RADIUS])
+            x, y = _explore(obs, i, ir_count, k, f, homeward[i], circle_sign[i], c[ORBIT_RADIUS],
+                            c[SUCCESSOR_DISTANCE])
         elif b == CHAIN:
             x, y = _hold_chain(obs, i, ir_count, k, f, c)
         else:
@@ -239,15 +241,56 @@ def _search_walk(obs: np.ndarray, i: int, turn_steps: np.ndarray, turn_sign: np.
 
 
 @_jit
-def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, homeward: bool, sign: float,
-             orbit_radius: float) -> tuple[float, float]:
-    """Outward: towards a prey in view, else `schemas.circle_around` the followed member; homeward: always round it."""
-    if not homeward and _sees(obs, i, ir_count, k, RED):
-        return 1.0 * _nearest(obs, i, ir_count, k, RED, 0), 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
+def _linked(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, other: int, link: float) -> bool:
+    """Robot i sees a blob of colour `other`, and (when it sees one of colour f) the nearest of each lie within
+    `link` of each other: the neighbour in the chain of the member it follows, not a stray blob of that colour."""
+    if not _sees(obs, i, ir_count, k, other):
+        return False
+    if not _sees(obs, i, ir_count, k, f):
+        return True
+    d_f = _nearest(obs, i, ir_count, k, f, 2)
+    d_o = _nearest(obs, i, ir_count, k, other, 2)
+    dx = d_o * _nearest(obs, i, ir_count, k, other, 0) - d_f * _nearest(obs, i, ir_count, k, f, 0)
+    dy = d_o * _nearest(obs, i, ir_count, k, other, 1) - d_f * _nearest(obs, i, ir_count, k, f, 1)
+    return math.sqrt(dx * dx + dy * dy) < link
+
+
+@_jit
+def _circle(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, sign: float,
+            orbit_radius: float) -> tuple[float, float]:
+    """`schemas.circle_around` the nearest blob of colour f."""
     dx = _nearest(obs, i, ir_count, k, f, 0)
     dy = _nearest(obs, i, ir_count, k, f, 1)
     radial = min(max((_distance_to(obs, i, ir_count, k, f) - orbit_radius) / 0.1, -1.0), 1.0)
     return -dy * sign + radial * dx, dx * sign + radial * dy
+
+
+@_jit
+def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, homeward: bool, sign: float,
+             orbit_radius: float, link: float) -> tuple[float, float]:
+    """Outward: towards a prey in view, else round the followed member to its far side from the neighbour it came
+    from (`ChainController._explore`); homeward the same with the neighbours' roles swapped."""
+    if not homeward and _sees(obs, i, ir_count, k, RED):
+        return 1.0 * _nearest(obs, i, ir_count, k, RED, 0), 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
+    came_from = _next_led(f) if homeward else _previous_led(f)
+    dx = _nearest(obs, i, ir_count, k, f, 0)
+    dy = _nearest(obs, i, ir_count, k, f, 1)
+    d_f = _distance_to(obs, i, ir_count, k, f)
+    radial = min(max((d_f - orbit_radius) / 0.1, -1.0), 1.0)
+    weight = 1.0
+    if _linked(obs, i, ir_count, k, f, came_from, link):
+        d_o = _nearest(obs, i, ir_count, k, came_from, 2)
+        ux = d_f * dx - d_o * _nearest(obs, i, ir_count, k, came_from, 0)  # from that neighbour to the member
+        uy = d_f * dy - d_o * _nearest(obs, i, ir_count, k, came_from, 1)
+        norm = math.sqrt(ux * ux + uy * uy)
+        if norm > 1e-9:
+            ux /= norm
+            uy /= norm
+            side = -dy * ux + dx * uy  # the tangent (sign +1) along the way on from that neighbour
+            if side != 0.0:
+                sign = 1.0 if side > 0.0 else -1.0
+            weight = min(max((1.0 + dx * ux + dy * uy) * 2.0, 0.0), 1.0)  # 0 once on the member's far side
+    return (-dy * sign) * weight + radial * dx, (dx * sign) * weight + radial * dy
 
 
 @_jit

@@ -29,9 +29,10 @@ class ControllerParams:
     spacing_deadband: float = _param(0.04, (0.0, 0.08), "a member backs off when closer than chain_spacing - this")
     orbit_radius: float = _param(0.30, (0.20, 0.35), "distance at which an explorer passes round the chain "
                                  "member (or nest) it follows")
-    prey_join_distance: float = _param(0.30, (0.30, 0.45), "an explorer heading for a prey it sees joins the chain "
+    prey_join_distance: float = _param(0.0, (0.0, 0.45), "an explorer heading for a prey it sees joins the chain "
                                        "(Fig. 4, Explore -> Chain (ii)) once the member it follows is measured "
-                                       "farther than this")
+                                       "farther than this (0, the paper's literal reading: at once; 0.30 before "
+                                       "issue 11's explore change)")
     align_gain: float = _param(0.6, (0.2, 1.0), "weight of the alignment schema (Fig. 3b) against the spacing "
                                "pull (1)")
     tail_prey_pull: float = _param(1.0, (0.0, 1.0), "weight of a tail's lean towards a prey it sees (calibrated, "

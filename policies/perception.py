@@ -54,6 +54,15 @@ class Perception:
         """(n, 2) unit vector to the nearest blob of colour[i] (meaningful only where `sees`)."""
         return self.direction[self.rows, colour]
 
+    def linked(self, colour: np.ndarray, other: np.ndarray, link: float) -> np.ndarray:
+        """(n,) bool: robot i sees a blob of colour other[i] and, when it sees one of colour[i], the nearest of each
+        lie within `link` of each other (neighbours in one chain, not a stray blob of that colour)."""
+        d, o = self.distance[self.rows, colour], self.distance[self.rows, other]
+        to, too = self.toward(colour), self.toward(other)
+        dx = o * too[:, 0] - d * to[:, 0]
+        dy = o * too[:, 1] - d * to[:, 1]
+        return self.sees(other) & (~self.sees(colour) | (np.sqrt(dx * dx + dy * dy) < link))
+
     def distance_to(self, colour: np.ndarray) -> np.ndarray:
         """(n,) measured distance to the nearest blob of colour[i]; inf where none is in view."""
         d = self.distance[self.rows, colour]

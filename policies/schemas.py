@@ -60,6 +60,32 @@ def circle_around(direction: np.ndarray, distance: np.ndarray, sign: np.ndarray,
     return tangent + radial
 
 
+def pass_along(p: Perception, follow: np.ndarray, came_from: np.ndarray, sign: np.ndarray,
+               radius: float) -> np.ndarray:
+    """Round the followed member at `radius` to its far side from the neighbour of colour `came_from`, where the
+    chain goes on, and hold there; without that neighbour in view, orbit it the robot's own way (`sign`).
+
+    Orbiting at chain spacing with a fixed sign runs the explorer into the member's neighbours and the nest, which
+    lie on that circle; passing on the far side keeps it clear of them (issue 11)."""
+    direction = p.toward(follow)
+    dx, dy = direction[:, 0], direction[:, 1]
+    d_f = p.distance_to(follow)
+    radial = np.clip((d_f - radius) / 0.1, -1.0, 1.0)
+    d_o = p.distance[p.rows, came_from]
+    toward_other = p.toward(came_from)
+    measured = p.distance[p.rows, follow]  # d_f where the member is in view (always, for an explorer)
+    ux = measured * dx - d_o * toward_other[:, 0]  # from that neighbour to the member
+    uy = measured * dy - d_o * toward_other[:, 1]
+    norm = np.sqrt(ux * ux + uy * uy)
+    known = p.linked(follow, came_from, SUCCESSOR_DISTANCE) & (norm > 1e-9)
+    safe = np.where(known, norm, 1.0)
+    ux, uy = ux / safe, uy / safe
+    side = -dy * ux + dx * uy  # the tangent (sign +1) along the way on from that neighbour
+    sign = np.where(known & (side != 0.0), np.where(side > 0.0, 1.0, -1.0), sign)
+    weight = np.where(known, np.clip((1.0 + dx * ux + dy * uy) * 2.0, 0.0, 1.0), 1.0)  # 0 on the far side
+    return np.stack([(-dy * sign) * weight + radial * dx, (dx * sign) * weight + radial * dy], axis=1)
+
+
 def keep_distance(direction: np.ndarray, distance: np.ndarray,
                   params: ControllerParams = DEFAULT_PARAMS) -> np.ndarray:
     """Hold about `chain_spacing` from the previous neighbour: back off when closer, close in when farther."""

@@ -117,9 +117,9 @@ def test_explorer_that_sees_the_prey_closer_than_030_finishes():
     assert led_of(actions["robot_0"]) == Led.GREEN  # the colour after the nest's blue
 
 
-def explorer(homeward, use_kernels):
+def explorer(homeward, use_kernels, **params):
     """A one-robot controller whose robot explores along a green member, outward or homeward."""
-    c = ChainController(0.0, 0.0, seed=0, use_kernels=use_kernels)
+    c = ChainController(0.0, 0.0, seed=0, use_kernels=use_kernels, **params)
     c.reset(["robot_0"], seed=0)
     c.behaviour[:] = Behaviour.EXPLORE
     c.follow[:] = Led.GREEN
@@ -140,7 +140,9 @@ def test_an_explorer_that_left_a_chain_moves_back_to_the_nest_past_a_prey_in_vie
     # paper 4: "In case a robot becomes an explorer by leaving a chain, it moves back to the nest"
     with_prey, no_prey = beside_green_member(prey=(1.65, 0.0)), beside_green_member()  # 0.37 m: no finish
     for is_homeward in (False, True):
-        moves = [explorer(is_homeward, use_kernels).act(obs)["robot_0"] for obs in (with_prey, no_prey)]
+        # the member at 0.28 m is nearer than prey_join_distance: no Explore -> Chain (ii), only the motion differs
+        moves = [explorer(is_homeward, use_kernels, prey_join_distance=0.3).act(obs)["robot_0"]
+                 for obs in (with_prey, no_prey)]
         assert np.array_equal(*moves) == is_homeward, "only an outward explorer turns to the prey"
 
 
@@ -255,3 +257,48 @@ def test_the_unpublished_distances_and_gains_are_parameters_refused_by_name_when
         ChainController(orbit_radus=0.2)
     with pytest.raises(ValueError, match="'align_gain' = -1"):
         ChainController(align_gain=-1)
+
+
+@pytest.mark.parametrize("use_kernels", [True, False])
+def test_an_explorer_passes_a_first_member_on_its_far_side_from_the_nest(use_kernels):
+    # paper 4: "an explorer moves along a chain towards its tail". Robot 0 holds a green first member 0.28 m from the
+    # nest; robot 1 explores from beside the nest, its own orbit way (clockwise) leading it into the nest. It goes
+    # round the member the other way, and joins (P(e->c) = 1) where only the member is in view: beyond it.
+    positions = np.array([[0.28, 0.0], [0.0, 0.30]])
+    env = chainenv.parallel_env(n_robots=2, prey_distance=None, **NO_NOISE)
+    ranges = np.tile([0.8, 0.5, 0.5, 0.5], (2, 1))
+    obs, _ = env.reset(seed=0, options={"scene": Scene(positions=positions, headings=np.array([0.0, 0.0]),
+                                                       ranges=ranges)})
+    obs, *_ = env.step({"robot_0": make_action(0, 0, "green"), "robot_1": make_action(0, 0, "off")})
+    c = ChainController(1.0, 0.0, seed=0, use_kernels=use_kernels)
+    c.reset(list(env.possible_agents), seed=0)
+    c.behaviour[:] = [Behaviour.CHAIN, Behaviour.EXPLORE]
+    c.follow[:] = [Led.BLUE, Led.GREEN]
+    c.circle_sign[:] = -1.0
+    nearest_to_nest = np.inf
+    for _ in range(150):
+        obs, *_ = env.step(c.act(obs))
+        nearest_to_nest = min(nearest_to_nest, np.hypot(*env.world_state.positions[1]))
+        if c.behaviours[1] == Behaviour.CHAIN:
+            break
+    member, joined_at = env.world_state.positions
+    assert c.behaviours.tolist() == [Behaviour.CHAIN, Behaviour.CHAIN]
+    assert nearest_to_nest > 0.2, "it never touches the nest (contact at 0.16 m)"
+    assert np.hypot(*joined_at) > np.hypot(*member) + 0.15, "it joins beyond the member, out of the nest's view"
+
+
+@pytest.mark.parametrize("use_kernels", [True, False])
+def test_an_explorer_goes_on_only_to_a_neighbour_of_the_member_it_follows(use_kernels):
+    # robot 0 passes a yellow member 0.58 m from the nest; the nest (blue) is in view but is no neighbour of it
+    state = placed_state([[0.45, 0.25], [0.58, 0.0]], leds=[Led.OFF, Led.YELLOW], ranges=(0.8, 0.55, 0.55, 0.55),
+                         **NO_NOISE)
+    for blue_member, goes_to in ((None, Led.YELLOW), ((0.86, 0.05), Led.BLUE)):
+        scene = state if blue_member is None else placed_state(
+            [[0.45, 0.25], [0.58, 0.0], blue_member], leds=[Led.OFF, Led.YELLOW, Led.BLUE],
+            ranges=(0.8, 0.55, 0.55, 0.55), **NO_NOISE)
+        c = ChainController(0.0, 0.0, seed=0, use_kernels=use_kernels)
+        c.reset(["robot_0"], seed=0)
+        c.behaviour[:] = Behaviour.EXPLORE
+        c.follow[:] = Led.YELLOW
+        c.act(robot_0_sees(scene))
+        assert c.behaviours[0] == Behaviour.EXPLORE and c.follow[0] == goes_to

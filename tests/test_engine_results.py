@@ -1,9 +1,10 @@
-"""The compiled engine reproduces trial results recorded from its code before the speed work of issue 12, exactly.
+"""The compiled engine reproduces recorded trial results exactly.
 
-`tests/data/engine_results.json` was recorded by `python tests/test_engine_results.py --record` from the engine as
-it stood before that work (ENGINE_VERSION 1): each trial's outcome, completion and first path times, path, steps and
-samples. Every speed change since must leave them the same (a change that means to change results bumps
-`evaluation.engine.ENGINE_VERSION` and records afresh). The engine's arithmetic is libm's (atan2, cos, sin, log,
+`tests/data/engine_results.json` is recorded by `python tests/test_engine_results.py --record`: each trial's outcome,
+completion and first path times, path, steps and samples. It was first recorded from the engine as it stood before
+the speed work of issue 12 (ENGINE_VERSION 1), which left every result the same, and recorded afresh for issue 11's
+explore change of the reference controller. A speed change must leave them the same; a change that means to change
+results records afresh (and, if it changes the engine itself, bumps `evaluation.engine.ENGINE_VERSION`). The engine's arithmetic is libm's (atan2, cos, sin, log,
 hypot, through numba), so the fixture also stores those functions' bits on fixed arguments, and the test skips
 (saying why) on a machine whose libm gives others; tests/test_engine.py's properties hold everywhere.
 """
@@ -28,8 +29,8 @@ TRIALS = (
     *(EngineTrial(Setup(10, 0.6), seed, 0.125, 2.0**-8) for seed in range(4)),  # to completion
     *(EngineTrial(Setup(20, 0.6), seed, 0.5, 2.0**-6) for seed in (1, 2)),
     EngineTrial(Setup(5, 1.2), 2, 0.25, 2.0**-5, time_limit=1500.0, sample_times=(0.0, 500.0, 1500.0)),
-    EngineTrial(Setup(10, 1.8), 5, 0.125, 2.0**-8, time_limit=600.0),  # a success after 198 s
-    EngineTrial(Setup(10, 1.8), 13, 0.125, 2.0**-8, time_limit=300.0),  # a path at 68 s that breaks
+    EngineTrial(Setup(10, 1.8), 5, 0.125, 2.0**-8, time_limit=600.0),  # a path at 461 s, not held by 600 s
+    EngineTrial(Setup(10, 1.8), 13, 0.125, 2.0**-8, time_limit=300.0),  # a success after 152 s
     EngineTrial(Setup(15, 2.4), 0, 0.125, 2.0**-8, time_limit=300.0),
     EngineTrial(Setup(10, None), 0, 1.0, 0.5, time_limit=300.0, sample_times=(0.0, 150.0, 300.0),
                 config_overrides={"ir_count": 8, "blobs_per_colour": 2}),
@@ -69,7 +70,7 @@ def expected() -> list[dict]:
     return data["results"]
 
 
-def test_trial_results_are_those_recorded_before_the_speed_work(expected):
+def test_trial_results_are_those_recorded(expected):
     got = results()
     assert len(got) == len(expected) == len(TRIALS)
     for trial, a, b in zip(TRIALS, got, expected):

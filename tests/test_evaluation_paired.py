@@ -7,6 +7,7 @@ import pytest
 
 from evaluation.cli import main
 from evaluation.paired import compare_runs, mcnemar_exact, sign_flip_p
+from evaluation.store import Store
 
 
 def test_mcnemar_is_the_two_sided_binomial_test_of_the_discordant_seeds():
@@ -50,3 +51,24 @@ def test_the_command_writes_the_table(tmp_path, capsys):
     assert math.isfinite(float(table.split("| strict | 5x0.6 |")[1].split("|")[6]))
     with pytest.raises(SystemExit):
         main(["paired", str(tmp_path / "missing.jsonl"), str(tmp_path / "b.jsonl")])
+
+
+def test_results_dbs_pair_by_seed_and_a_db_of_two_policies_is_refused(tmp_path, capsys):
+    sweep = ["sweep", "--setups", "5x0.6", "--seeds", "0-3", "--time-limit", "200", "--engine", "compiled",
+             "--workers", "1", "--no-progress"]
+    fast, slow = "reference", "reference:p_explore_to_chain=0.0009765625,p_chain_to_explore=1.0"
+    assert main(sweep + ["--policies", fast, "--db", str(tmp_path / "fast.db")]) == 0
+    assert main(sweep + ["--policies", slow, "--db", str(tmp_path / "slow.db")]) == 0
+    capsys.readouterr()
+    assert main(["paired", str(tmp_path / "slow.db"), str(tmp_path / "fast.db")]) == 0
+    (strict,) = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| strict | 5x0.6 |")]
+    cells = [c.strip() for c in strict.split("|")]
+    successes = []
+    for name in ("slow", "fast"):
+        with Store(tmp_path / f"{name}.db", read_only=True) as store:
+            successes.append(str(sum(row["success"] for row in store.trials())))
+    assert cells[3:6] == ["4", *successes]
+    assert main(sweep + ["--policies", slow, "--db", str(tmp_path / "fast.db")]) == 0
+    with pytest.raises(SystemExit):
+        main(["paired", str(tmp_path / "slow.db"), str(tmp_path / "fast.db")])
+    assert "more than one policy" in capsys.readouterr().err
