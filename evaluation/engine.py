@@ -27,7 +27,7 @@ import numpy as np
 import chainenv
 from chainenv.batch import BatchWorld, check_seed, stream_state
 from evaluation import engine_kernels as ek
-from evaluation.measures import ExplorationGrid
+from evaluation.measures import ExplorationGrid, TolerantHold
 from evaluation.policies import REFERENCE_DEFAULTS
 from evaluation.setups import TIME_LIMIT, Setup
 from evaluation.trial import Sample, TrialResult, _sample_steps, code_version, default_policy_seed
@@ -159,6 +159,8 @@ class _BatchRunner:
         grid = ExplorationGrid(config)
         self.grid_cells = grid.cells_per_side
         self.geometry = np.array([grid.cell_size, config.half_size])
+        hold = TolerantHold(config)
+        self.tolerant_limits = np.array([hold.required, hold.longest_step])
         self.status = np.zeros(size, dtype=np.int64)
         self.max_steps = np.zeros(size, dtype=np.int64)
         self.meas: tuple = ()  # the measures' arrays, sized in `run` for the queue's sample instants
@@ -179,7 +181,8 @@ class _BatchRunner:
         cells = self.grid_cells if samples_width else 1
         self.meas = (np.zeros(size, dtype=np.bool_), np.zeros((size, cells, cells), dtype=np.bool_), self.geometry,
                      np.full((size, max(samples_width, 1)), -1, dtype=np.int64), np.zeros(size, dtype=np.int64),
-                     np.zeros((size, max(samples_width, 1), len(ek.SAMPLE_FIELDS))))
+                     np.zeros((size, max(samples_width, 1), len(ek.SAMPLE_FIELDS))), np.zeros((size, 3)),
+                     self.tolerant_limits)
         slots: list[tuple[int, EngineTrial, dict[int, float]] | None] = [None] * size
         wall = np.zeros(size)
         pending = list(reversed(queue))
@@ -214,7 +217,8 @@ class _BatchRunner:
         self.ctrl[6][b] = self._constants(trial.p_explore_to_chain, trial.p_chain_to_explore, trial.model_params)
         self.ctrl[7][b] = stream_state(trial.resolved_policy_seed, POLICY_STREAM)
         sample_steps = _sample_steps(trial.sample_times, dt, trial.time_limit)
-        on, grid, _, steps, n_samples, _ = self.meas
+        on, grid, _, steps, n_samples, _, tolerant, _ = self.meas
+        tolerant[b] = (np.nan, -np.inf, np.nan)  # a fresh `TolerantHold`
         on[b] = bool(sample_steps)
         grid[b] = False
         steps[b] = -1
@@ -231,6 +235,7 @@ class _BatchRunner:
         success = bool(self.status[b] == ek.SUCCEEDED)
         steps = int(f("steps")[b])
         first = float(f("first_path_time")[b])
+        tolerant = float(self.meas[6][b, 2])
         rows = self.meas[5][b, :self.meas[4][b]]
         instants = [sample_steps[s] for s in sorted(sample_steps)]
         samples = tuple(Sample(time=instant, exploration=float(r[0]), chain_robots=int(r[1]), chain_reach=float(r[2]),
@@ -242,4 +247,4 @@ class _BatchRunner:
                            first_path_time=None if math.isnan(first) else first,
                            path_robots=tuple(int(r) for r in f("path")[b, :f("path_length")[b]]) if success else None,
                            steps=steps, sim_time=round(steps * self.config.control_dt, 9), samples=samples,
-                           wall_time=wall_time)
+                           wall_time=wall_time, tolerant_completion_time=None if math.isnan(tolerant) else tolerant)

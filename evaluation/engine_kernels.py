@@ -35,6 +35,19 @@ TURN_LOW, TURN_HIGH = 3, 15  # schemas.SEARCH_TURN_STEPS, restated for the cache
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, ck)
 
 
+@numba.njit(cache=True, nogil=True)
+def tolerant_update(state: np.ndarray, now: float, has_path: bool, limits: np.ndarray) -> None:
+    """`measures.TolerantHold.update` on one slot's state [since, last, completion] (NaN for None; last starts at
+    -inf); limits = [required, longest_step] of a `TolerantHold`."""
+    if not np.isnan(state[2]) or not has_path:
+        return
+    if np.isnan(state[0]) or now - state[1] > limits[1]:
+        state[0] = now
+    state[1] = now
+    if now - state[0] >= limits[0]:
+        state[2] = state[0]
+
+
 def _build(digest: int) -> None:
     """Define this module's kernels as closures over `digest`. They find each other as module globals, not as
     closure cells: numba pickles closure values into its cache key, and a dispatcher's pickle differs per process."""
@@ -61,11 +74,13 @@ def _build(digest: int) -> None:
 
     @_inline
     def _measure(w: tuple, b: int, ctrl: tuple, meas: tuple) -> None:
-        """Mark the explored cells and, at a requested step, record a sample (`SAMPLE_FIELDS`)."""
+        """The tolerant path test, then mark the explored cells and, at a requested step, record a sample
+        (`SAMPLE_FIELDS`)."""
         _ = digest
+        tolerant_update(meas[6][b], w[13][b], not np.isnan(w[15][b]), meas[7])
         if not meas[0][b]:  # before unpacking the tuple: most trials take no samples
             return
-        _, grid, geometry, sample_steps, n_samples, samples = meas
+        _, grid, geometry, sample_steps, n_samples, samples, _, _ = meas
         _mark_explored(w, b, grid[b], geometry[0], geometry[1])
         k = n_samples[b]
         if k >= sample_steps.shape[1] or sample_steps[b, k] != w[14][b]:

@@ -119,8 +119,8 @@ class TolerantHold:
     env's strict test."""
 
     def __init__(self, config: ChainEnvConfig, tolerated_break: float = TOLERATED_BREAK) -> None:
-        self._hold = config.success_hold_time
-        self._longest_step = tolerated_break + config.control_dt + SUCCESS_TOLERANCE  # from one path step to the next
+        self.required = config.success_hold_time - SUCCESS_TOLERANCE  # seconds from a hold's start to success
+        self.longest_step = tolerated_break + config.control_dt + SUCCESS_TOLERANCE  # from one path step to the next
         self._since: float | None = None
         self._last = -math.inf
         self.completion_time: float | None = None
@@ -129,8 +129,8 @@ class TolerantHold:
         """Feed the state of one control step (times in increasing order)."""
         if self.completion_time is not None or not has_path:
             return
-        if self._since is None or time - self._last > self._longest_step:
+        if self._since is None or time - self._last > self.longest_step:
             self._since = time
         self._last = time
-        if time - self._since >= self._hold - SUCCESS_TOLERANCE:
+        if time - self._since >= self.required:
             self.completion_time = self._since

@@ -26,6 +26,11 @@ PRIMITIVE_PARAMS = controller_params(tail_prey_pull=0.5)
 """The schemas' distances and gains inside the primitives: those the shipped behaviour-level models were trained with
 (issue 5), kept when the reference controller's were calibrated (issue 11), so that the models act as trained."""
 EXECUTOR_SEED_STREAM = 0xBE4A  # separates the executor's draws from the env's when both come from one seed
+EXPLORE_MOTIONS = ("orbit", "along")
+"""How OUTWARD and HOMEWARD pass along a chain: 'orbit' each followed member the robot's own way and go on to any
+blob of the next colour (the controller's explore until issue 11; the shipped models were trained with it), or
+'along', the controller's explore since then (`schemas.pass_along`: round each member to its far side from the
+neighbour the robot came from, on only to a neighbour of that member)."""
 
 
 class Primitive(IntEnum):
@@ -42,11 +47,16 @@ class BehaviourExecutor:
     """Primitives -> env actions for n robots at once, with the per-robot memory they need.
 
     `params` are the schemas' distances and gains: `PRIMITIVE_PARAMS` (what the PPO models were trained with), or
-    the reference controller's own (`policies.params.DEFAULT_PARAMS`) for a clone of the controller."""
+    the reference controller's own (`policies.params.DEFAULT_PARAMS`) for a clone of the controller; `explore` is
+    one of `EXPLORE_MOTIONS` ('along' for a clone of today's controller)."""
 
-    def __init__(self, layout: ObservationLayout, params: ControllerParams = PRIMITIVE_PARAMS) -> None:
+    def __init__(self, layout: ObservationLayout, params: ControllerParams = PRIMITIVE_PARAMS,
+                 explore: str = "orbit") -> None:
+        if explore not in EXPLORE_MOTIONS:
+            raise ValueError(f"explore {explore!r} is not one of {EXPLORE_MOTIONS}")
         self.layout = layout
         self.params = params
+        self.explore = explore
         self._ir_directions = layout.ir_directions  # (ir_count, 2)
         self._front_ir = layout.front_ir
         self._rng = np.random.default_rng()
@@ -69,14 +79,13 @@ class BehaviourExecutor:
             raise ValueError(f"expected {len(self.follow)} primitives in 0..{len(Primitive) - 1}, got {choices}")
         p = Perception.from_observations(obs, self.layout)
         tracked = self._update_follow(p, choices)
-        orbit = schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
-                                      self.params.orbit_radius)
+        outward, homeward = self._pass(p, previous_led(self.follow)), self._pass(p, next_led(self.follow))
         straight = schemas.go_straight(p.n)
         motions = {
             Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir,
                                                           self.turn_steps, self.turn_sign, self._rng),
-            Primitive.OUTWARD: lambda: np.where(tracked[:, None], orbit, straight),
-            Primitive.HOMEWARD: lambda: np.where(tracked[:, None], orbit, straight),
+            Primitive.OUTWARD: lambda: np.where(tracked[:, None], outward, straight),
+            Primitive.HOMEWARD: lambda: np.where(tracked[:, None], homeward, straight),
             Primitive.HOLD: lambda: np.where(tracked[:, None], schemas.hold_chain(p, self.follow, self.params),
                                              0.0),
             Primitive.APPROACH_PREY: lambda: np.where(p.seen[:, RED, None],
@@ -92,6 +101,13 @@ class BehaviourExecutor:
         self.previous = choices
         return make_actions(schemas.to_wheels(vectors), leds)
 
+    def _pass(self, p: Perception, came_from: np.ndarray) -> np.ndarray:
+        """(n, 2) the motion past the followed member, coming from a neighbour of colour `came_from`."""
+        if self.explore == "along":
+            return schemas.pass_along(p, self.follow, came_from, self.circle_sign, self.params.orbit_radius)
+        return schemas.circle_around(p.toward(self.follow), p.distance_to(self.follow), self.circle_sign,
+                                     self.params.orbit_radius)
+
     def _update_follow(self, p: Perception, choices: np.ndarray) -> np.ndarray:
         """Take the nearest chain colour when HOLD starts or the followed colour is lost; OUTWARD and HOMEWARD go
         on to the next (previous) colour once the followed member is reached. Returns (n,) the followed colour is
@@ -103,7 +119,9 @@ class BehaviourExecutor:
         reached = tracked & (p.distance_to(self.follow) < REACHED)
         for primitive, step in ((Primitive.OUTWARD, next_led), (Primitive.HOMEWARD, previous_led)):
             onward = step(self.follow)
-            go_on = (choices == primitive) & reached & p.sees(onward)
+            linked = (p.linked(self.follow, onward, schemas.SUCCESSOR_DISTANCE) if self.explore == "along"
+                      else p.sees(onward))
+            go_on = (choices == primitive) & reached & linked
             self.follow[go_on] = onward[go_on]
         return (self.follow != Led.OFF) & p.sees(self.follow)
 

@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium.spaces import Box
 
 from chainenv.layout import ACTION_LAYOUT, ObservationLayout
-from policies.behaviour_wrapper import PRIMITIVE_PARAMS, BehaviourExecutor, Primitive
+from policies.behaviour_wrapper import EXPLORE_MOTIONS, PRIMITIVE_PARAMS, BehaviourExecutor, Primitive
 from policies.params import DEFAULT_PARAMS
 
 ACTION_LEVELS = ("wheels", "behaviours")
@@ -42,12 +42,15 @@ class ModelCard:
     frame_stack: int = 1  # the model sees its last frame_stack decisions' observations (SB3 `VecFrameStack`)
     previous_primitive: bool = False  # behaviours: the input ends with a one-hot of the robot's previous primitive
     schema_params: str = "primitives"  # behaviours: the primitives' parameters, a key of SCHEMA_PARAMS
+    explore: str = "orbit"  # behaviours: how OUTWARD and HOMEWARD move, one of EXPLORE_MOTIONS
 
     def __post_init__(self) -> None:
         if self.action_level not in ACTION_LEVELS:
             raise ValueError(f"action_level {self.action_level!r} is not one of {ACTION_LEVELS}")
         if self.schema_params not in SCHEMA_PARAMS:
             raise ValueError(f"schema_params {self.schema_params!r} is not one of {tuple(SCHEMA_PARAMS)}")
+        if self.explore not in EXPLORE_MOTIONS:
+            raise ValueError(f"model card explore {self.explore!r} is not one of {EXPLORE_MOTIONS}")
         if not isinstance(self.previous_primitive, bool):
             raise ValueError(f"model card previous_primitive = {self.previous_primitive!r} must be a bool")
         for name in ("ir_count", "blobs_per_colour", "decision_steps", "frame_stack"):
@@ -71,10 +74,10 @@ class ModelCard:
     @classmethod
     def for_layout(cls, layout: ObservationLayout, action_level: str, decision_steps: int = 1,
                    frame_stack: int = 1, previous_primitive: bool = False,
-                   schema_params: str = "primitives") -> ModelCard:
+                   schema_params: str = "primitives", explore: str = "orbit") -> ModelCard:
         return cls(action_level=action_level, ir_count=layout.ir_count, blobs_per_colour=layout.blobs_per_colour,
                    decision_steps=decision_steps, frame_stack=frame_stack, previous_primitive=previous_primitive,
-                   schema_params=schema_params)
+                   schema_params=schema_params, explore=explore)
 
 
 def previous_one_hot(previous: np.ndarray) -> np.ndarray:
@@ -103,7 +106,7 @@ class LearnedPolicy:
         self.card = card
         self.deterministic = deterministic
         self.min_probability = float(min_probability)  # sampling: primitives less likely than this are never drawn
-        self._executor = (BehaviourExecutor(card.layout, SCHEMA_PARAMS[card.schema_params])
+        self._executor = (BehaviourExecutor(card.layout, SCHEMA_PARAMS[card.schema_params], card.explore)
                           if card.action_level == "behaviours" else None)
         self.agents: list[str] = []
         self._steps = 0  # control steps since reset: a behaviours model decides every card.decision_steps

@@ -8,7 +8,7 @@ from chainenv.layout import BLOB_VALID
 from policies import ChainController
 from policies.behaviour_wrapper import BehaviourExecutor, Primitive
 from policies.controller import CHAIN, EXPLORE, FINISHED, SEARCH
-from policies.learned import SCHEMA_PARAMS
+from policies.learned import SCHEMA_PARAMS, ModelCard
 from policies.protocol import default_policy_seed
 from training.clone_data import Demonstrations, primitive_labels, record, sync_controller
 
@@ -17,7 +17,8 @@ SEED = 2
 
 @pytest.fixture(scope="module")
 def demonstrations():
-    """A controller-driven episode at (10, 1.2) long enough for chains, a finished robot and robots leaving."""
+    """A controller-driven episode at (10, 1.2) long enough for chains, a path and robots leaving (with Explore ->
+    Chain (ii) read literally, an explorer that sees the prey joins at once: no robot finishes or heads for it)."""
     return record(10, 1.2, [SEED], 400.0)
 
 
@@ -32,7 +33,7 @@ def test_recorded_steps_are_the_controllers_own_actions_and_its_primitives_repro
     agents = env.possible_agents
     controller = ChainController(layout=env.layout)
     controller.reset(agents, seed=default_policy_seed(SEED))
-    executor = BehaviourExecutor(env.layout, SCHEMA_PARAMS["controller"])
+    executor = BehaviourExecutor(env.layout, SCHEMA_PARAMS["controller"], explore="along")
     executor.reset(len(agents))
     same, leds_same, kinds = [], [], []
     steps = len(demonstrations) // len(agents)
@@ -56,7 +57,6 @@ def test_recorded_steps_are_the_controllers_own_actions_and_its_primitives_repro
         rows = kinds == primitive
         assert rows.sum() > 50, primitive
         assert same[rows].mean() >= 0.98, (primitive, same[rows].mean())
-    assert (kinds == -1).any() and (kinds == Primitive.APPROACH_PREY).any()
     assert same[kinds == Primitive.SEARCH].mean() >= 0.9
     assert leds_same.mean() >= 0.998  # a HOLD that starts takes the nearest chain colour, the controller its own
 
@@ -89,7 +89,7 @@ def test_learner_driven_recording_is_labelled_from_the_learners_state_and_saves_
     robot whose previous primitive was SEARCH and that sees a chain colour is labelled as the controller's searcher
     would go on: explore (outward, or the prey approach)."""
     pytest.importorskip("stable_baselines3", reason="a learner needs the `train` extra")
-    from policies.learned import LearnedPolicy, ModelCard
+    from policies.learned import LearnedPolicy
     from training.imitation import make_model
 
     env = chainenv.parallel_env(n_robots=6, prey_distance=0.6)
@@ -114,3 +114,12 @@ def test_record_refuses_bad_input(field, value, message):
     arguments = {"seeds": [0], "time_limit": 10.0, field: value}
     with pytest.raises(ValueError, match=message):
         record(3, 0.6, **arguments)
+
+
+def test_the_explore_motion_is_named_on_the_executor_and_the_card():
+    env = chainenv.parallel_env(n_robots=2, prey_distance=None)
+    with pytest.raises(ValueError, match="explore 'circle' is not one of"):
+        BehaviourExecutor(env.layout, explore="circle")
+    with pytest.raises(ValueError, match="model card explore 'circle'"):
+        ModelCard.for_layout(env.layout, "behaviours", explore="circle")
+    assert ModelCard.for_layout(env.layout, "behaviours").explore == "orbit", "what the shipped models were made with"

@@ -13,6 +13,7 @@ from chainenv import batch_kernels as bk
 from chainenv import kernels
 from evaluation import engine_kernels as ek
 from evaluation.engine import EngineTrial, _BatchRunner, run_compiled
+from evaluation.measures import TolerantHold
 from evaluation.setups import Setup
 from policies import ChainController, schemas
 
@@ -197,3 +198,34 @@ def test_a_cells_controller_parameters_reach_the_compiled_controller():
                                prey_join_distance=0.375)._kernel_constants
     np.testing.assert_array_equal(constants, expected)
     assert not np.array_equal(constants, runner._constants(trial.p_explore_to_chain, trial.p_chain_to_explore))
+
+
+def test_the_engines_tolerant_test_is_tolerant_holds():
+    """`engine_kernels.tolerant_update` against `measures.TolerantHold` on random path records with short and long
+    breaks: the same completion time, to the bit."""
+    config = chainenv.make_config(success_hold_time=3.0)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        reference = TolerantHold(config)
+        state = np.array([np.nan, -np.inf, np.nan])
+        limits = np.array([reference.required, reference.longest_step])
+        runs = rng.integers(1, 30, size=12)  # alternating stretches with and without a path, in control steps
+        step = 0
+        for k, length in enumerate(runs):
+            for _ in range(length):
+                now = round(step * config.control_dt, 9)
+                reference.update(now, k % 2 == 1)
+                ek.tolerant_update(state, now, k % 2 == 1, limits)
+                step += 1
+        assert (reference.completion_time is None) == np.isnan(state[2])
+        assert reference.completion_time is None or reference.completion_time == state[2]
+
+
+def test_engine_trials_record_the_tolerant_test_beside_the_strict_one():
+    results = run_compiled([EngineTrial(Setup(10, 1.8), seed, time_limit=1500.0) for seed in range(6)])
+    assert any(r.success for r in results)
+    for r in results:
+        if r.success:
+            assert r.tolerant_success and r.tolerant_completion_time <= r.completion_time
+        if r.tolerant_success:
+            assert r.first_path_time is not None and r.first_path_time <= r.tolerant_completion_time

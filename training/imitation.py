@@ -168,7 +168,7 @@ def train(cfg: ImitationConfig) -> Path:
     frame_stack, previous_primitive = MEMORIES[cfg.memory]
     layout = chainenv.parallel_env(n_robots=cfg.robots, prey_distance=cfg.distance).layout
     card = ModelCard.for_layout(layout, "behaviours", frame_stack=frame_stack, previous_primitive=previous_primitive,
-                                schema_params="controller")
+                                schema_params="controller", explore="along")
     model = make_model(card, cfg.net_arch, cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
     path = cfg.out / "model.zip"
