@@ -2,9 +2,9 @@
 side in interleaved blocks (N = 20, random actions, env.step only).
 
 Variants: sensors = `observe_reference` (numpy) instead of the numba kernels; path = `analyse_chains_reference`;
-physics = the public `pymunk.batch` + `Space.step` path instead of the direct cffi loop; actions = the per-agent
-`_checked_action_matrix` instead of the one-`np.array` fast path; and all four together (close to the code before
-issue 7, which also had a numpy force computation and validating snapshots).
+physics = the public `pymunk.batch` + `Space.step` path instead of the direct cffi loop; actions = every agent's
+action checked alone (`env._action_row`, the dict layer's diagnosis) instead of one `np.array`; and all four together
+(close to the code before issue 7, which also had a numpy force computation and validating snapshots).
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ from __future__ import annotations
 import importlib
 import time
 from contextlib import ExitStack, contextmanager
+
+import numpy as np
 
 from benchmarks.common import RandomDriver, make_env, run_block, table
 from chainenv import world
@@ -35,11 +37,16 @@ def _patched(owner, name: str, value):
         setattr(owner, name, original)
 
 
+def _per_agent_actions(env: ChainEnv, actions: dict) -> np.ndarray:
+    """The dict of actions stacked by checking every agent's alone (the dict layer does so only to name a culprit)."""
+    return np.array([env_module._action_row(agent, actions[agent]) for agent in env.agents])
+
+
 SWITCHES = {
     "sensors": lambda: _patched(env_module, "observe", observe_reference),
     "path": lambda: _patched(env_module, "analyse_chains", analyse_chains_reference),
     "physics": lambda: _patched(world._DirectBatch, "create", classmethod(lambda cls, *a: None)),
-    "actions": lambda: _patched(ChainEnv, "_action_matrix", ChainEnv._checked_action_matrix),
+    "actions": lambda: _patched(ChainEnv, "_action_matrix", _per_agent_actions),
 }
 VARIANTS = {"all optimisations": (), **{f"reference {k}": (k,) for k in SWITCHES},
             "all four references": tuple(SWITCHES)}

@@ -91,6 +91,10 @@ class ChainEnv(ParallelEnv, EzPickle):
     Render modes: "rgb_array" ((600, 600, 3) uint8, numpy only) and "human" (a pygame window; refused at
         construction without pygame or a display).
 
+    Array level: `reset_array()` and `step_array(actions)` run the same episode with every robot's numbers in one
+        array, row i robot i's: actions (N, 6) in, observations (N, layout.size) out, one reward, terminated and
+        truncated flag and info dict for the team. `reset` and `step` are their dict forms.
+
     The true world is also readable as objects: `env.world_state` (`WorldState`) and `env.chain_analysis`.
     """
 
@@ -172,8 +176,14 @@ class ChainEnv(ParallelEnv, EzPickle):
 
         seed: a non-negative int fixes every random draw of the episode (layout, ranges, sensor noise); None
         continues the env's stream. options: {"scene": Scene(...)} places the robots (and prey) by hand instead of
-        drawing them; the scene is checked against the config (`chainenv.scene`).
+        drawing them; the scene is checked against the config (`chainenv.scene`). The dict form of `reset_array`.
         """
+        observations, info = self.reset_array(seed, options)
+        return self._per_agent(observations), self._per_agent_infos(info)
+
+    def reset_array(self, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        """`reset` at the array level: returns (observations (N, layout.size) float32, row i robot i's, and the
+        info dict every robot shares); the same episode as `reset` with the same arguments."""
         _check_reset_arguments(seed, options)
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
@@ -189,8 +199,8 @@ class ChainEnv(ParallelEnv, EzPickle):
         self._analysis = analyse_chains(state)
         self._track_path(state)
         self._reward.reset(state, self._analysis)
-        observations = self._observations(state)
-        return observations, self._infos(state)
+        observations = observe(state, self._noise_rng)  # (n, size)
+        return observations, self._info(state)
 
     def _world_from(self, scene: Scene, rng: np.random.Generator) -> World:
         drawn = draw_ranges(self.config, rng) if scene.ranges is None else None
@@ -202,11 +212,25 @@ class ChainEnv(ParallelEnv, EzPickle):
         actions: {agent: array of 6 numbers} for every robot (see the class docstring); a missing, unknown,
         misshapen, non-numeric or non-finite action is refused with a ValueError naming the agent, before
         anything moves. All robots terminate together at success, or are truncated together at `max_cycles`.
+        The dict form of `step_array`: the actions stacked in agent order, the results handed to every robot.
         """
-        self._require_reset()
-        if not self.agents:
-            raise RuntimeError("the episode is over (all robots terminated or truncated); call reset()")
-        matrix = self._action_matrix(actions)  # (n, 6)
+        self._require_running()
+        observations, reward, terminated, truncated, info = self.step_array(self._action_matrix(actions))
+        agents = self.possible_agents
+        return (self._per_agent(observations), dict.fromkeys(agents, reward), dict.fromkeys(agents, terminated),
+                dict.fromkeys(agents, truncated), self._per_agent_infos(info))
+
+    def step_array(self, actions: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """`step` at the array level, for callers that hold every robot's numbers in one array (`run_trial`, with
+        a policy that has `act_array`): the same episode as `step` with the same actions, without the dicts.
+
+        actions: a numeric (N, 6) array, row i robot i's action (`ACTION_LAYOUT`). Returns (observations
+        (N, layout.size) float32, the team reward, terminated, truncated, the info dict every robot shares). A
+        wrong shape, a non-numeric dtype or a non-finite row (named by its agent) is refused with a ValueError
+        before anything moves.
+        """
+        self._require_running()
+        matrix = self._checked_actions(actions)  # (n, 6) float64
         wheels = np.empty((len(matrix), 2))  # clip(matrix[:, wheels], -1, 1)
         leds = np.empty(len(matrix), dtype=np.int64)  # argmax(matrix[:, led_scores], axis=1)
         kernels.split_actions(matrix, wheels, leds)
@@ -217,15 +241,11 @@ class ChainEnv(ParallelEnv, EzPickle):
         succeeded = self._track_path(state)
         reward = self._reward(state, self._analysis, succeeded)
         truncated = self._steps >= self.max_cycles and not succeeded
-        observations = self._observations(state)
-        infos = self._infos(state)
-        agents = self.possible_agents
-        rewards = dict.fromkeys(agents, reward)
-        terminations = dict.fromkeys(agents, succeeded)
-        truncations = dict.fromkeys(agents, truncated)
+        observations = observe(state, self._noise_rng)  # (n, size)
+        info = self._info(state)
         if succeeded or truncated:
             self.agents = []
-        return observations, rewards, terminations, truncations, infos
+        return observations, reward, succeeded, truncated, info
 
     def _track_path(self, state: WorldState) -> bool:
         """Update when the current path was first established; True once it has held for success_hold_time."""
@@ -241,70 +261,68 @@ class ChainEnv(ParallelEnv, EzPickle):
             self._completion_time = self._path_since
         return held
 
-    def _action_matrix(self, actions: dict) -> np.ndarray:
-        """Stack the agents' actions in agent order, refusing missing, unknown, non-numeric or non-finite ones.
-
-        Fast path: when the dict holds exactly the agents, one `np.array` over its values in agent order; numeric
-        arrays of shape (6,) then give the same float64 matrix as the per-agent checks. Anything else (a ragged,
-        non-numeric or non-finite entry) goes to `_checked_action_matrix`, which accepts or names the culprit.
-        """
-        agents = self.agents
-        if (type(actions) is dict and len(actions) == len(agents) == len(self.possible_agents)
-                and actions.keys() == self.action_spaces.keys()):
-            values = list(actions.values()) if list(actions) == agents else [actions[a] for a in agents]
-            try:
-                stacked = np.array(values)
-            except (ValueError, TypeError):
-                stacked = None
-            if (stacked is not None and stacked.shape == (len(agents), ACTION_LAYOUT.size)
-                    and stacked.dtype.kind in "biuf"):
-                matrix = stacked.astype(np.float64)
-                if np.isfinite(matrix).all():
-                    return matrix
-        return self._checked_action_matrix(actions)
-
-    def _checked_action_matrix(self, actions: dict) -> np.ndarray:
-        """The per-agent checks behind `_action_matrix`: raise naming the agent, or return the stacked matrix."""
-        if not isinstance(actions, dict):
-            raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
-        unknown = sorted(set(actions) - set(self.possible_agents), key=str)
-        if unknown:
-            raise ValueError(f"actions for unknown agent(s) {unknown}")
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"no action for agent(s) {missing}; every robot acts every step")
-        matrix = np.empty((len(self.agents), ACTION_LAYOUT.size))
-        for i, agent in enumerate(self.agents):
-            action = actions[agent]
-            try:
-                raw = np.asarray(action)
-            except (ValueError, TypeError) as error:  # a ragged nested sequence
-                raise ValueError(f"action of {agent} is not an array of {ACTION_LAYOUT.size} numbers: "
-                                 f"{action!r} ({error})") from None
-            if raw.dtype.kind not in "biuf":
-                raise ValueError(f"action of {agent} is not numeric: {action!r}")
-            row = raw.astype(np.float64)
-            if row.shape != (ACTION_LAYOUT.size,):
-                raise ValueError(f"action of {agent} has shape {row.shape}, expected ({ACTION_LAYOUT.size},)")
-            if not np.all(np.isfinite(row)):
-                raise ValueError(f"action of {agent} is not finite: {row.tolist()}")
-            matrix[i] = row
+    def _checked_actions(self, actions: np.ndarray) -> np.ndarray:
+        """`step_array`'s actions as a float64 (n, 6) matrix, refusing a non-array, a non-numeric dtype, a wrong
+        shape or a non-finite row (naming its agent)."""
+        expected = (len(self.possible_agents), ACTION_LAYOUT.size)
+        if not isinstance(actions, np.ndarray):
+            raise ValueError(f"actions must be a numpy array of shape {expected}, got {type(actions).__name__}")
+        if actions.dtype.kind not in "biuf":
+            raise ValueError(f"actions must be numeric, got dtype {actions.dtype}")
+        if actions.shape != expected:
+            raise ValueError(f"actions have shape {actions.shape}, expected {expected}: one row of "
+                             f"{ACTION_LAYOUT.size} numbers per robot, in agent order")
+        matrix = actions.astype(np.float64, copy=False)
+        if not np.isfinite(matrix).all():
+            row = int(np.argmin(np.isfinite(matrix).all(axis=1)))
+            raise _not_finite(self.possible_agents[row], matrix[row])
         return matrix
 
-    def _observations(self, state: WorldState) -> dict[str, np.ndarray]:
-        obs = observe(state, self._noise_rng)  # (n, size)
-        return dict(zip(self.possible_agents, obs))  # row views of one array, as before
+    def _action_matrix(self, actions: dict) -> np.ndarray:
+        """The dict of actions as `step_array`'s (n, 6) matrix in agent order, refusing missing, unknown,
+        misshapen or non-numeric ones by agent (`step_array` refuses a non-finite one, by agent too).
 
-    def _infos(self, state: WorldState) -> dict[str, dict]:
+        One `np.array` over the values in agent order; only where that is not a numeric (n, 6) array are the
+        agents' actions checked one by one (`_action_row`), to name the first culprit (a non-finite one included).
+        """
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        agents = self.agents
+        if actions.keys() != self.action_spaces.keys():
+            unknown = sorted(set(actions) - set(self.possible_agents), key=str)
+            if unknown:
+                raise ValueError(f"actions for unknown agent(s) {unknown}")
+            raise ValueError(f"no action for agent(s) {[a for a in agents if a not in actions]}; every robot acts "
+                             "every step")
+        values = list(actions.values()) if list(actions) == agents else [actions[a] for a in agents]
+        try:
+            stacked = np.array(values)
+        except (ValueError, TypeError):  # a ragged nested sequence
+            stacked = None
+        if stacked is None or stacked.shape != (len(agents), ACTION_LAYOUT.size) or stacked.dtype.kind not in "biuf":
+            return np.array([_action_row(agent, action) for agent, action in zip(agents, values)])
+        return stacked.astype(np.float64)
+
+    def _per_agent(self, observations: np.ndarray) -> dict[str, np.ndarray]:
+        return dict(zip(self.possible_agents, observations))  # row views of one array, as before
+
+    def _per_agent_infos(self, info: dict) -> dict[str, dict]:
+        return {agent: dict(info) for agent in self.possible_agents}
+
+    def _info(self, state: WorldState) -> dict:
         """Every key always, with one type each (see the class docstring); a fresh `path_robots` array per step."""
         path = self._analysis.path
         path_robots = np.full(self.config.n_robots, NO_ROBOT, dtype=np.int64)  # (n,)
         if path is not None:
             path_robots[:len(path)] = path
-        info = {"time": state.time, "path": self._analysis.has_path, "path_robots": path_robots,
+        return {"time": state.time, "path": self._analysis.has_path, "path_robots": path_robots,
                 "path_since": _or_not_yet(self._path_since), "first_path_time": _or_not_yet(self._first_path_time),
                 "completion_time": _or_not_yet(self._completion_time)}
-        return {agent: dict(info) for agent in self.possible_agents}
+
+    def _require_running(self) -> None:
+        self._require_reset()
+        if not self.agents:
+            raise RuntimeError("the episode is over (all robots terminated or truncated); call reset()")
 
     def _require_reset(self) -> World:
         if self._world is None:
@@ -335,3 +353,26 @@ class ChainEnv(ParallelEnv, EzPickle):
 
 def _or_not_yet(time: float | None) -> float:
     return NOT_YET if time is None else time
+
+
+def _action_row(agent: str, action: Any) -> np.ndarray:
+    """One agent's action as a float64 (6,) row, or a ValueError naming the agent: ragged, non-numeric,
+    misshapen or non-finite, checked in that order."""
+    try:
+        raw = np.asarray(action)
+    except (ValueError, TypeError) as error:  # a ragged nested sequence
+        raise ValueError(f"action of {agent} is not an array of {ACTION_LAYOUT.size} numbers: "
+                         f"{action!r} ({error})") from None
+    if raw.dtype.kind not in "biuf":
+        raise ValueError(f"action of {agent} is not numeric: {action!r}")
+    row = raw.astype(np.float64)
+    if row.shape != (ACTION_LAYOUT.size,):
+        raise ValueError(f"action of {agent} has shape {row.shape}, expected ({ACTION_LAYOUT.size},)")
+    if not np.all(np.isfinite(row)):
+        raise _not_finite(agent, row)
+    return row
+
+
+def _not_finite(agent: str, row: np.ndarray) -> ValueError:
+    """The error for a non-finite action, the same from `step` and `step_array`."""
+    return ValueError(f"action of {agent} is not finite: {row.tolist()}")

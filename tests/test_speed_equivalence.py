@@ -174,18 +174,28 @@ def _mixed_actions(agents: list[str], rng: np.random.Generator) -> list[dict]:
     return kinds
 
 
-def test_action_fast_path_gives_the_checked_matrix():
+def test_action_dict_gives_each_agents_action_as_float64():
+    """The dict layer's one `np.array` over the values gives, bit for bit, each agent's action converted alone."""
     env = chainenv.parallel_env(n_robots=5)
     env.reset(seed=0)
     for actions in _mixed_actions(env.agents, np.random.default_rng(0)):
-        fast = env._action_matrix(actions)
-        checked = env._checked_action_matrix(actions)
-        assert fast.dtype == checked.dtype == np.float64
-        assert np.array_equal(fast.view(np.uint64), checked.view(np.uint64))
+        matrix = env._action_matrix(actions)
+        alone = np.stack([np.asarray(actions[a]).astype(np.float64) for a in env.agents])
+        assert matrix.dtype == np.float64
+        assert np.array_equal(matrix.view(np.uint64), alone.view(np.uint64))
 
 
-@pytest.mark.parametrize("bad", ["nan", "shape", "text", "missing", "unknown", "ragged"])
-def test_action_fast_path_falls_back_to_the_same_errors(bad):
+@pytest.mark.parametrize("bad, message", [
+    ("nan", "action of robot_1 is not finite: [nan, nan, nan, nan, nan, nan]"),
+    ("shape", "action of robot_0 has shape (1, 6), expected (6,)"),
+    ("text", "action of robot_2 is not numeric: 'forward'"),
+    ("missing", "no action for agent(s) ['robot_0']; every robot acts every step"),
+    ("unknown", "actions for unknown agent(s) ['robot_9']"),
+    ("ragged", "action of robot_1 has shape (5,), expected (6,)"),
+    ("first", "action of robot_0 is not finite: [0.0, 0.0, inf, 0.0, 0.0, 0.0]"),
+])
+def test_bad_action_dict_gets_the_per_agent_message(bad, message):
+    """The messages of the per-agent checks the dict API has always given; the first culprit in agent order."""
     env = chainenv.parallel_env(n_robots=3)
     env.reset(seed=0)
     actions = {a: np.zeros(6, dtype=np.float32) for a in env.agents}
@@ -201,8 +211,9 @@ def test_action_fast_path_falls_back_to_the_same_errors(bad):
         actions["robot_9"] = np.zeros(6)
     elif bad == "ragged":
         actions["robot_1"] = np.zeros(5)
-    with pytest.raises(ValueError) as fast:
-        env._action_matrix(actions)
-    with pytest.raises(ValueError) as checked:
-        env._checked_action_matrix(actions)
-    assert str(fast.value) == str(checked.value)
+    elif bad == "first":  # a non-finite action before a non-numeric one
+        actions["robot_0"] = np.array([0, 0, np.inf, 0, 0, 0])
+        actions["robot_1"] = "forward"
+    with pytest.raises(ValueError) as error:
+        env.step(actions)
+    assert str(error.value) == message
