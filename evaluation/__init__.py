@@ -9,10 +9,11 @@
 from __future__ import annotations
 
 from evaluation.measures import ChainMeasures, ExplorationGrid, chain_measures
-from evaluation.policies import Policy, PolicySpec, PolicyUnavailable, RandomPolicy, make_policy, register_policy
+from evaluation.policies import (ArrayPolicy, Policy, PolicySpec, PolicyUnavailable, RandomPolicy, make_policy,
+                                 register_policy)
 from evaluation.setups import FIG6_SETS, PAPER_SETUPS, PARAMETER_GRID, PROBABILITY_GRID, Setup, fig6_instants
 from evaluation.trial import Sample, TrialResult, run_trial
 
-__all__ = ["FIG6_SETS", "PAPER_SETUPS", "PARAMETER_GRID", "PROBABILITY_GRID", "ChainMeasures", "ExplorationGrid",
-           "Policy", "PolicySpec", "PolicyUnavailable", "RandomPolicy", "Sample", "Setup", "TrialResult",
-           "chain_measures", "fig6_instants", "make_policy", "register_policy", "run_trial"]
+__all__ = ["FIG6_SETS", "PAPER_SETUPS", "PARAMETER_GRID", "PROBABILITY_GRID", "ArrayPolicy", "ChainMeasures",
+           "ExplorationGrid", "Policy", "PolicySpec", "PolicyUnavailable", "RandomPolicy", "Sample", "Setup",
+           "TrialResult", "chain_measures", "fig6_instants", "make_policy", "register_policy", "run_trial"]

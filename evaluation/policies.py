@@ -1,8 +1,10 @@
 """Policies for trials: the protocol, a picklable `PolicySpec`, the registry that builds specs, a random baseline.
 
-A policy is any object with `reset(agents, seed)` and `act(observations) -> actions` (dicts keyed by agent); an
-optional `behaviours` attribute gives each robot's behaviour (0 search, 1 explore, 2 chain, 3 finished), which
-trials record as *policy-reported*. Sweeps send specs, not objects, to their workers, so that process pools and Ray
+A policy is any object with `reset(agents, seed)` and `act(observations) -> actions` (dicts keyed by agent); one
+that also has `act_array(observations (N, obs) array) -> actions (N, 6) array` (rows in agent order, the same
+actions as `act`: an `ArrayPolicy`) is driven through the env's array path (`ChainEnv.step_array`). An optional
+`behaviours` attribute gives each robot's behaviour (0 search, 1 explore, 2 chain, 3 finished), which trials record
+as *policy-reported*. Sweeps send specs, not objects, to their workers, so that process pools and Ray
 can build the policy where it runs: a spec names a registered factory ("reference", "random", or one added with
 `register_policy`) or an importable "package.module.attribute" factory, which works in any worker (process pools
 and Ray start fresh interpreters, where a `register_policy` call made in the driver has not run).
@@ -29,6 +31,13 @@ class Policy(Protocol):
     def reset(self, agents: list[str], seed: int | None) -> None: ...
 
     def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]: ...
+
+
+@runtime_checkable
+class ArrayPolicy(Policy, Protocol):
+    """A policy that also acts on all robots' observations as one array: `run_trial` then skips the dicts."""
+
+    def act_array(self, observations: np.ndarray) -> np.ndarray: ...
 
 
 PolicyFactory = Callable[..., Policy]

@@ -12,7 +12,7 @@ from typing import Any
 
 import chainenv
 from evaluation.measures import ExplorationGrid, TolerantHold, behaviour_counts, chain_measures
-from evaluation.policies import Policy, PolicySpec, make_policy
+from evaluation.policies import ArrayPolicy, Policy, PolicySpec, make_policy
 from evaluation.setups import TIME_LIMIT, Setup
 from policies.protocol import default_policy_seed, steps_for
 
@@ -102,6 +102,9 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
               observer: Callable[[chainenv.ChainEnv, Policy], None] | None = None) -> TrialResult:
     """Run `policy` (a spec, or a ready object) on `setup` with env seed `seed`; sample measures at `sample_times`.
 
+    A policy with `act_array` (`ArrayPolicy`, such as the reference controller) is driven through the env's array
+    path (`ChainEnv.step_array`), any other through its dict API; both give the same trial.
+
     `observer(env, policy)`, if given, is called after reset and after every step (for diagnostics that read the
     world, such as `evaluation.failures`); it must not change either."""
     start = time.perf_counter()
@@ -116,7 +119,12 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
     sample_steps = _sample_steps(sample_times or (), config.control_dt, time_limit)
     if isinstance(policy, PolicySpec):
         policy = make_policy(policy, seed=policy_seed)
-    observations, infos = env.reset(seed=seed)
+    arrays = isinstance(policy, ArrayPolicy)  # then through the env's array path, without the dicts
+    if arrays:
+        observations, info = env.reset_array(seed=seed)
+    else:
+        observations, infos = env.reset(seed=seed)
+        info = infos[env.possible_agents[0]]  # the same for every robot
     policy.reset(list(env.possible_agents), policy_seed)
     grid = ExplorationGrid(config) if sample_steps else None
     tolerant = TolerantHold(config)
@@ -130,12 +138,15 @@ def run_trial(policy: PolicySpec | Policy, setup: Setup, seed: int, policy_seed:
             grid.update(env.world_state)
             if step in sample_steps:
                 samples.append(_sample(sample_steps[step], grid, env, policy))
-        info = infos[env.possible_agents[0]]  # the same for every robot
         tolerant.update(info["time"], info["path"])
         if not env.agents:
             break
-        observations, _, terminations, _, infos = env.step(policy.act(observations))
-        terminated = any(terminations.values())
+        if arrays:
+            observations, _, terminated, _, info = env.step_array(policy.act_array(observations))
+        else:
+            observations, _, terminations, _, infos = env.step(policy.act(observations))
+            terminated = any(terminations.values())
+            info = infos[env.possible_agents[0]]  # the same for every robot
         step += 1
     return TrialResult(setup=setup, seed=seed, policy_seed=policy_seed, time_limit=time_limit, success=terminated,
                        completion_time=chainenv.reached(info["completion_time"]) if terminated else None,

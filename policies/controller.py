@@ -47,7 +47,8 @@ def previous_led(led: np.ndarray) -> np.ndarray:
 
 
 class ChainController:
-    """Reference policy: `reset(agents, seed)`, then `act(observations) -> actions` for all robots at once.
+    """Reference policy: `reset(agents, seed)`, then `act(observations) -> actions` for all robots at once (or
+    `act_array` on the observations as one array, for `ChainEnv.step_array`).
 
     `act` runs the numba kernels of `policies.controller_kernels`; with `use_kernels=False` it runs the numpy
     reference below (`transition`, `motion`), which the kernels reproduce (`tests/test_controller_kernels.py`).
@@ -92,14 +93,18 @@ class ChainController:
         return self.behaviour.copy()
 
     def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        obs = self._stack(observations)
-        if self.use_kernels:
-            actions = self._kernel_act(obs)
-        else:
-            perception = Perception.from_observations(obs, self.layout)
-            self.transition(perception)
-            actions = make_actions(schemas.to_wheels(self.motion(perception)), self.leds())
+        actions = self.act_array(self._stack(observations))
         return {agent: actions[i] for i, agent in enumerate(self.agents)}
+
+    def act_array(self, observations: np.ndarray) -> np.ndarray:
+        """`act` at the array level (`ChainEnv.step_array`): the (n, layout.size) observations, row i agent i's,
+        to the (n, 6) actions in the same order; the same actions and memory as `act` on the same numbers."""
+        obs = self._checked(observations)
+        if self.use_kernels:
+            return self._kernel_act(obs)
+        perception = Perception.from_observations(obs, self.layout)
+        self.transition(perception)
+        return make_actions(schemas.to_wheels(self.motion(perception)), self.leds())
 
     def _kernel_act(self, obs: np.ndarray) -> np.ndarray:
         """One step in the numba kernels, with the random draws of the numpy reference in its order."""
@@ -130,16 +135,27 @@ class ChainController:
         return np.array([values[name] for name in controller_kernels.CONSTANT_NAMES], dtype=np.float64)
 
     def _stack(self, observations: dict[str, np.ndarray]) -> np.ndarray:
-        if not self.agents:
-            raise RuntimeError("call reset(agents, seed) before act()")
+        self._require_reset()
         missing = [a for a in self.agents if a not in observations]
         if missing:
             raise ValueError(f"no observation for agent(s) {missing}")
-        obs = np.stack([observations[a] for a in self.agents])
+        return np.stack([observations[a] for a in self.agents])
+
+    def _checked(self, observations: np.ndarray) -> np.ndarray:
+        """The observation matrix, refused unless reset ran and it holds one row of the layout's size per agent."""
+        self._require_reset()
+        obs = np.asarray(observations)
+        if obs.ndim != 2 or len(obs) != len(self.agents):
+            raise ValueError(f"observations have shape {obs.shape}, expected one row per agent "
+                             f"({len(self.agents)}, {self.layout.size})")
         if obs.shape[1] != self.layout.size:
             raise ValueError(f"observations have {obs.shape[1]} values, the controller's layout expects "
                              f"{self.layout.size}; pass layout=env.layout")
         return obs
+
+    def _require_reset(self) -> None:
+        if not self.agents:
+            raise RuntimeError("call reset(agents, seed) before act()")
 
     def leds(self) -> np.ndarray:
         """(n,) LED per robot: chain members and finished robots show the colour after their previous neighbour."""

@@ -244,6 +244,12 @@ def test_bad_controller_input():
         c.act({"robot_0": np.zeros(10), "robot_1": np.zeros(10)})
     with pytest.raises(RuntimeError, match="reset"):
         ChainController().act({})
+    with pytest.raises(ValueError, match=r"observations have shape \(3, 83\), expected one row per agent \(2, 83\)"):
+        c.act_array(np.zeros((3, 83), dtype=np.float32))
+    with pytest.raises(ValueError, match="layout"):
+        c.act_array(np.zeros((2, 10), dtype=np.float32))
+    with pytest.raises(RuntimeError, match="reset"):
+        ChainController().act_array(np.zeros((2, 83), dtype=np.float32))
 
 
 def test_the_unpublished_distances_and_gains_are_parameters_refused_by_name_when_unknown():

@@ -393,3 +393,93 @@ def test_human_render_with_a_driver_asked_for_by_name_runs(monkeypatch):
     env.reset(seed=0)
     assert env.render() is None
     env.close()
+
+
+# --- the array-level path (issue 12): the same episode as the dict API, without the dicts ---
+
+@pytest.mark.parametrize("fields, seed, steps, end", [
+    (dict(n_robots=5, prey_distance=0.6), 1, 1600, "success"),  # a path forms and holds, at step 1,453
+    (dict(n_robots=10, prey_distance=1.8), 0, 400, "running"),
+    (dict(n_robots=4, prey_distance=None, reward="shaped", max_cycles=300), 2, 400, "truncated"),
+])
+def test_array_path_gives_the_dict_paths_episode(fields, seed, steps, end):
+    """The reference controller drives one env through `step` and one through `step_array`, from the same seeds:
+    the same observations (bit for bit), rewards, flags and infos at every step, and the same world at the end."""
+    from policies import ChainController
+
+    by_dict, by_array = chainenv.parallel_env(**fields), chainenv.parallel_env(**fields)
+    agents = by_dict.possible_agents
+    c_dict, c_array = (ChainController(layout=by_dict.layout) for _ in range(2))
+    obs_dict, infos = by_dict.reset(seed=seed)
+    obs_array, info = by_array.reset_array(seed=seed)
+    c_dict.reset(agents, seed)
+    c_array.reset(agents, seed)
+    how = "running"
+    for _ in range(steps):
+        assert obs_array.dtype == np.float32 and obs_array.shape == (len(agents), by_dict.layout.size)
+        assert np.array_equal(np.stack([obs_dict[a] for a in agents]).view(np.uint32), obs_array.view(np.uint32))
+        for agent in agents:
+            assert infos[agent].keys() == info.keys()
+            assert all(np.array_equal(infos[agent][k], info[k]) for k in info)
+        assert by_dict.agents == by_array.agents
+        if not by_dict.agents:
+            break
+        actions = c_dict.act(obs_dict)
+        matrix = c_array.act_array(obs_array)
+        assert np.array_equal(np.stack([actions[a] for a in agents]), matrix)
+        obs_dict, rewards, terminations, truncations, infos = by_dict.step(actions)
+        obs_array, reward, terminated, truncated, info = by_array.step_array(matrix)
+        assert rewards == dict.fromkeys(agents, reward)
+        assert terminations == dict.fromkeys(agents, terminated)
+        assert truncations == dict.fromkeys(agents, truncated)
+        if terminated or truncated:
+            how = "success" if terminated else "truncated"
+    assert how == end
+    assert np.array_equal(by_dict.world_state.positions, by_array.world_state.positions)
+    assert np.array_equal(by_dict.state(), by_array.state())
+
+
+@pytest.mark.parametrize("bad, words", [
+    ([[0.0] * 6] * 3, "actions must be a numpy array of shape (3, 6), got list"),
+    (np.full((3, 6), "a"), "actions must be numeric, got dtype <U1"),
+    (np.zeros((3, 6), dtype=object), "actions must be numeric, got dtype object"),
+    (np.zeros((3, 5)), "actions have shape (3, 5), expected (3, 6): one row of 6 numbers per robot"),
+    (np.zeros((2, 6)), "actions have shape (2, 6), expected (3, 6)"),
+    (np.zeros(18), "actions have shape (18,), expected (3, 6)"),
+    (np.zeros((1, 3, 6)), "actions have shape (1, 3, 6), expected (3, 6)"),
+    (np.array([[0.0] * 6, [0, 0, 0, np.nan, 0, 0], [np.inf] * 6]),
+     "action of robot_1 is not finite: [0.0, 0.0, 0.0, nan, 0.0, 0.0]"),
+    (np.array([[0.0] * 6, [0.0] * 6, [0, -np.inf, 0, 0, 0, 0]], dtype=np.float32),
+     "action of robot_2 is not finite: [0.0, -inf, 0.0, 0.0, 0.0, 0.0]"),
+])
+def test_step_array_refuses_bad_actions_before_anything_moves(bad, words):
+    env = chainenv.parallel_env(n_robots=3)
+    env.reset_array(seed=0)
+    before = env.world_state
+    with pytest.raises(ValueError) as error:
+        env.step_array(bad)
+    assert words in str(error.value) and "\n" not in str(error.value)
+    after = env.world_state
+    assert after.time == before.time and np.array_equal(after.positions, before.positions)
+
+
+def test_step_array_takes_every_numeric_dtype_as_the_dict_api_does():
+    env, twin = chainenv.parallel_env(n_robots=3), chainenv.parallel_env(n_robots=3)
+    env.reset_array(seed=4)
+    twin.reset(seed=4)
+    for matrix in (np.ones((3, 6), dtype=np.int8), np.ones((3, 6), dtype=bool), np.full((3, 6), 2.5, np.float16),
+                   np.random.default_rng(0).uniform(-2, 2, (3, 6))):
+        obs, *_ = env.step_array(matrix)
+        twin_obs, *_ = twin.step(dict(zip(twin.agents, matrix)))
+        assert np.array_equal(obs, np.stack(list(twin_obs.values())))
+
+
+def test_step_array_before_reset_and_after_the_end_is_refused():
+    env = chainenv.parallel_env(n_robots=2, max_cycles=1)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step_array(np.zeros((2, 6)))
+    env.reset_array(seed=0)
+    *_, truncated, _ = env.step_array(np.zeros((2, 6)))
+    assert truncated and env.agents == []
+    with pytest.raises(RuntimeError, match="episode is over"):
+        env.step_array(np.zeros((2, 6)))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from chainenv import Led, make_action
-from evaluation import PolicySpec, PolicyUnavailable, Setup, make_policy, run_trial
+from evaluation import ArrayPolicy, PolicySpec, PolicyUnavailable, Setup, make_policy, run_trial
 from evaluation.policies import resolve_spec
 from evaluation.trial import default_policy_seed
 
@@ -23,6 +23,23 @@ class StillGreen:
     @property
     def behaviours(self):
         return np.full(len(self.agents), 2)
+
+
+class DictOnly:
+    """A policy's dict API alone (no `act_array`), so that `run_trial` drives it through the env's dict API."""
+
+    def __init__(self, policy):
+        self.policy = policy
+
+    def reset(self, agents, seed):
+        self.policy.reset(agents, seed)
+
+    def act(self, observations):
+        return self.policy.act(observations)
+
+    @property
+    def behaviours(self):
+        return self.policy.behaviours
 
 
 def without_wall_time(result):
@@ -98,3 +115,18 @@ def test_the_code_version_follows_the_sources_that_make_a_trial(tmp_path):
     assert changed != before, "a controller change must change every trial's key"
     (tmp_path / "evaluation" / "measures.py").write_text("# another measure\n")
     assert source_digest(tmp_path) not in (before, changed)
+
+
+@pytest.mark.parametrize("setup, seed, time_limit", [(Setup(5, 0.6), 0, 600), (Setup(10, 1.2), 2, 120)])
+def test_reference_trial_through_the_array_path_equals_the_dict_path(setup, seed, time_limit):
+    """The reference controller has `act_array`, so `run_trial` drives it through `ChainEnv.step_array`; the
+    same controller behind the dict API alone gives the same trial (outcome, times, path, samples)."""
+    spec = PolicySpec("reference")
+    reference = make_policy(spec, seed=0)
+    assert isinstance(reference, ArrayPolicy) and not isinstance(DictOnly(reference), ArrayPolicy)
+    samples = (0, 60, time_limit)
+    by_array = run_trial(spec, setup, seed, time_limit=time_limit, sample_times=samples)
+    by_dict = run_trial(DictOnly(make_policy(spec, seed=0)), setup, seed, time_limit=time_limit,
+                        sample_times=samples)
+    assert without_wall_time(by_array) == without_wall_time(by_dict)
+    assert by_array.success == (setup.prey_distance == 0.6)  # (5, 0.6) seed 0 succeeds within 600 s
