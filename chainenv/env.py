@@ -215,7 +215,7 @@ class ChainEnv(ParallelEnv, EzPickle):
         The dict form of `step_array`: the actions stacked in agent order, the results handed to every robot.
         """
         self._require_running()
-        observations, reward, terminated, truncated, info = self.step_array(self._action_matrix(actions))
+        observations, reward, terminated, truncated, info = self._advance(self._action_matrix(actions))
         agents = self.possible_agents
         return (self._per_agent(observations), dict.fromkeys(agents, reward), dict.fromkeys(agents, terminated),
                 dict.fromkeys(agents, truncated), self._per_agent_infos(info))
@@ -230,7 +230,11 @@ class ChainEnv(ParallelEnv, EzPickle):
         before anything moves.
         """
         self._require_running()
-        matrix = self._checked_actions(actions)  # (n, 6) float64
+        return self._advance(self._checked_actions(actions))
+
+    def _advance(self, matrix: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One control step from checked actions (float64 (n, 6), finite), returning what `step_array` returns:
+        the one body under both `step` and `step_array`, each of which checks its own form of the actions."""
         wheels = np.empty((len(matrix), 2))  # clip(matrix[:, wheels], -1, 1)
         leds = np.empty(len(matrix), dtype=np.int64)  # argmax(matrix[:, led_scores], axis=1)
         kernels.split_actions(matrix, wheels, leds)
@@ -273,17 +277,15 @@ class ChainEnv(ParallelEnv, EzPickle):
             raise ValueError(f"actions have shape {actions.shape}, expected {expected}: one row of "
                              f"{ACTION_LAYOUT.size} numbers per robot, in agent order")
         matrix = actions.astype(np.float64, copy=False)
-        if not np.isfinite(matrix).all():
-            row = int(np.argmin(np.isfinite(matrix).all(axis=1)))
-            raise _not_finite(self.possible_agents[row], matrix[row])
+        _refuse_non_finite(matrix, self.possible_agents)
         return matrix
 
     def _action_matrix(self, actions: dict) -> np.ndarray:
-        """The dict of actions as `step_array`'s (n, 6) matrix in agent order, refusing missing, unknown,
-        misshapen or non-numeric ones by agent (`step_array` refuses a non-finite one, by agent too).
+        """`step`'s actions as a float64 (n, 6) matrix in agent order, refusing missing, unknown, misshapen,
+        non-numeric or non-finite ones by agent.
 
         One `np.array` over the values in agent order; only where that is not a numeric (n, 6) array are the
-        agents' actions checked one by one (`_action_row`), to name the first culprit (a non-finite one included).
+        agents' actions checked one by one (`_action_row`), to name the first culprit.
         """
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
@@ -301,7 +303,9 @@ class ChainEnv(ParallelEnv, EzPickle):
             stacked = None
         if stacked is None or stacked.shape != (len(agents), ACTION_LAYOUT.size) or stacked.dtype.kind not in "biuf":
             return np.array([_action_row(agent, action) for agent, action in zip(agents, values)])
-        return stacked.astype(np.float64)
+        matrix = stacked.astype(np.float64)
+        _refuse_non_finite(matrix, agents)
+        return matrix
 
     def _per_agent(self, observations: np.ndarray) -> dict[str, np.ndarray]:
         return dict(zip(self.possible_agents, observations))  # row views of one array, as before
@@ -368,11 +372,12 @@ def _action_row(agent: str, action: Any) -> np.ndarray:
     row = raw.astype(np.float64)
     if row.shape != (ACTION_LAYOUT.size,):
         raise ValueError(f"action of {agent} has shape {row.shape}, expected ({ACTION_LAYOUT.size},)")
-    if not np.all(np.isfinite(row)):
-        raise _not_finite(agent, row)
+    _refuse_non_finite(row[np.newaxis], [agent])
     return row
 
 
-def _not_finite(agent: str, row: np.ndarray) -> ValueError:
-    """The error for a non-finite action, the same from `step` and `step_array`."""
-    return ValueError(f"action of {agent} is not finite: {row.tolist()}")
+def _refuse_non_finite(matrix: np.ndarray, agents: list[str]) -> None:
+    """Raise naming the first agent whose row of the (k, 6) float64 actions is not finite (`step`, `step_array`)."""
+    if not np.isfinite(matrix).all():
+        row = int(np.argmin(np.isfinite(matrix).all(axis=1)))
+        raise ValueError(f"action of {agents[row]} is not finite: {matrix[row].tolist()}")
