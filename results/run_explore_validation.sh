@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# Issue 11: the controller with the explorer moving along the chain (commit 8294e0f), on what was never tuned on.
-# 1. The paper's pair (0.125, 2^-8) on all 18 setups of section 5.1, fresh seeds 1000-1049, 10,000 s, compiled engine.
-# 2. Fig. 6 at full size (6 sets x 100 trials x 10,000 s, no prey), compiled engine, and its report.
-# Run from the repository root of a worktree of commit 8294e0f (the trials are keyed by that code's digest):
-#   git worktree add --detach /tmp/w 8294e0f && cd /tmp/w && PYTHONPATH=$PWD $ROOT/.venv/bin/python ... (below)
+# Issue 11: the controller with the explorer moving along the chain, on what was never tuned on.
+# 1. `validation`: the paper's pair (0.125, 2^-8) on all 18 setups of section 5.1, fresh seeds 1000-1049, 10,000 s,
+#    compiled engine (commit 43ea6be).
+# 2. `fig6`: Fig. 6 at full size (6 sets x 100 trials x 10,000 s, no prey), compiled engine, and its report (commit
+#    8294e0f: the same controller; 43ea6be added only the tolerant path test, which no-prey trials do not use).
+# Run from the root of a worktree of that commit (the trials are keyed by its code's digest), e.g.
+#   git worktree add --detach /tmp/w 43ea6be && cd /tmp/w && ROOT=/path/to/checkout PYTHONPATH=$PWD \
+#       bash $ROOT/results/run_explore_validation.sh validation
 set -euo pipefail
 ROOT=${ROOT:-$(cd "$(dirname "$0")/.." && pwd)}
 PY=${PY:-$ROOT/.venv/bin/python}
