@@ -14,10 +14,10 @@ differ from the env engine's trial by trial and agree in distribution; they are 
 from __future__ import annotations
 
 import dataclasses
-
 import json
 import math
 import time
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 from collections.abc import Sequence
@@ -140,22 +140,17 @@ def _check_trial(trial: EngineTrial, checked: dict[tuple, chainenv.ChainEnvConfi
     _sample_steps(trial.sample_times, config.control_dt, trial.time_limit)  # instants inside the trial
 
 
-class _BatchRunner:
-    """One BatchWorld, the controller's and the measures' batch arrays, and the queue that refills its slots."""
+class SlotRunner(ABC):
+    """One BatchWorld, the measures' batch arrays, and the queue that refills its slots as trials end. A subclass
+    gives the policy: `_start` lays a trial out in a slot (`_lay_out`, then the policy's memory and streams) and
+    `_advance` runs the compiled loop over the running slots."""
+
+    reports_behaviours = True  # whether the samples carry the policy's behaviour counts (`Sample.behaviours`)
 
     def __init__(self, config: chainenv.ChainEnvConfig, size: int, steps_per_call: int) -> None:
         self.config = config
         self.steps_per_call = steps_per_call
         self.world = BatchWorld(config, size)
-        n = config.n_robots
-        layout = self.world.layout
-        self._controllers: dict[tuple, np.ndarray] = {}
-        self.ctrl = (np.zeros((size, n), dtype=np.int64), np.zeros((size, n), dtype=np.int64),
-                     np.zeros((size, n), dtype=np.bool_), np.zeros((size, n)), np.zeros((size, n), dtype=np.int64),
-                     np.zeros((size, n)), np.zeros((size, len(CONSTANT_NAMES))),
-                     np.zeros((size, 4), dtype=np.uint64), layout.front_ir, layout.ir_directions)
-        self.work = (np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n),
-                     np.zeros((n, 6), dtype=np.float32), np.zeros((n, 2)))
         grid = ExplorationGrid(config)
         self.grid_cells = grid.cells_per_side
         self.geometry = np.array([grid.cell_size, config.half_size])
@@ -163,14 +158,13 @@ class _BatchRunner:
         self.max_steps = np.zeros(size, dtype=np.int64)
         self.meas: tuple = ()  # the measures' arrays, sized in `run` for the queue's sample instants
 
-    def _constants(self, p_explore: float, p_chain: float,
-                   model_params: tuple[tuple[str, float], ...] = ()) -> np.ndarray:
-        """The controller kernels' constants for a parameter set, as `ChainController` builds them."""
-        key = (p_explore, p_chain, model_params)
-        if key not in self._controllers:
-            self._controllers[key] = ChainController(p_explore, p_chain, layout=self.world.layout,
-                                                     **dict(model_params))._kernel_constants
-        return self._controllers[key]
+    @abstractmethod
+    def _start(self, b: int, trial: EngineTrial) -> dict[int, float]:
+        """Lay out slot b for `trial` (`_lay_out`) and start its policy; returns its sample steps."""
+
+    @abstractmethod
+    def _advance(self) -> None:
+        """Advance every running slot by up to `steps_per_call` control steps, setting `status`."""
 
     def run(self, queue: list[tuple[int, EngineTrial]]) -> list[tuple[int, TrialResult]]:
         size = self.world.size
@@ -193,9 +187,7 @@ class _BatchRunner:
                     wall[b] = 0.0
             before = steps.copy()
             start = time.perf_counter()
-            w = self.world
-            ek.run(w.arrays, w.params, w.ir_offsets, w.high, w.obs, w.sense, w.physics, self.ctrl, self.meas,
-                   self.work, self.status, self.max_steps, self.steps_per_call)
+            self._advance()
             done = steps - before
             wall += (time.perf_counter() - start) * done / max(int(done.sum()), 1)
             for b in range(size):
@@ -206,13 +198,11 @@ class _BatchRunner:
                     slots[b] = None
         return results
 
-    def _start(self, b: int, trial: EngineTrial) -> dict[int, float]:
-        """Lay out slot b for `trial`, seed its streams, reset the controller and measures; returns its sample
-        steps (step -> instant)."""
+    def _lay_out(self, b: int, trial: EngineTrial) -> dict[int, float]:
+        """Lay out slot b's world for `trial` (its env seed), reset its measures and clock; returns its sample
+        steps (step -> instant). The policy's part of the start is the subclass's."""
         dt = self.config.control_dt
         self.world.reset_slot(b, trial.seed, trial.setup.prey_distance)
-        self.ctrl[6][b] = self._constants(trial.p_explore_to_chain, trial.p_chain_to_explore, trial.model_params)
-        self.ctrl[7][b] = stream_state(trial.resolved_policy_seed, POLICY_STREAM)
         sample_steps = _sample_steps(trial.sample_times, dt, trial.time_limit)
         on, grid, _, steps, n_samples, _ = self.meas
         on[b] = bool(sample_steps)
@@ -222,8 +212,6 @@ class _BatchRunner:
         n_samples[b] = 0
         self.max_steps[b] = math.ceil(trial.time_limit / dt - 1e-9)
         self.status[b] = ek.RUNNING
-        w = self.world
-        ek.begin(w.arrays, b, w.params, w.ir_offsets, w.high, w.obs, w.sense, self.ctrl, self.meas)
         return sample_steps
 
     def _result(self, b: int, trial: EngineTrial, sample_steps: dict[int, float], wall_time: float) -> TrialResult:
@@ -234,7 +222,8 @@ class _BatchRunner:
         rows = self.meas[5][b, :self.meas[4][b]]
         instants = [sample_steps[s] for s in sorted(sample_steps)]
         samples = tuple(Sample(time=instant, exploration=float(r[0]), chain_robots=int(r[1]), chain_reach=float(r[2]),
-                               n_chains=int(r[3]), behaviours=tuple(int(x) for x in r[4:8]))
+                               n_chains=int(r[3]),
+                               behaviours=tuple(int(x) for x in r[4:8]) if self.reports_behaviours else None)
                         for instant, r in zip(instants, rows))
         return TrialResult(setup=trial.setup, seed=trial.seed, policy_seed=trial.resolved_policy_seed,
                            time_limit=float(trial.time_limit), success=success,
@@ -243,3 +232,42 @@ class _BatchRunner:
                            path_robots=tuple(int(r) for r in f("path")[b, :f("path_length")[b]]) if success else None,
                            steps=steps, sim_time=round(steps * self.config.control_dt, 9), samples=samples,
                            wall_time=wall_time)
+
+
+class _BatchRunner(SlotRunner):
+    """The reference controller's slots: its kernels' memory and constants per slot, its own policy stream."""
+
+    def __init__(self, config: chainenv.ChainEnvConfig, size: int, steps_per_call: int) -> None:
+        super().__init__(config, size, steps_per_call)
+        n = config.n_robots
+        layout = self.world.layout
+        self._controllers: dict[tuple, np.ndarray] = {}
+        self.ctrl = (np.zeros((size, n), dtype=np.int64), np.zeros((size, n), dtype=np.int64),
+                     np.zeros((size, n), dtype=np.bool_), np.zeros((size, n)), np.zeros((size, n), dtype=np.int64),
+                     np.zeros((size, n)), np.zeros((size, len(CONSTANT_NAMES))),
+                     np.zeros((size, 4), dtype=np.uint64), layout.front_ir, layout.ir_directions)
+        self.work = (np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n),
+                     np.zeros((n, 6), dtype=np.float32), np.zeros((n, 2)))
+
+    def _constants(self, p_explore: float, p_chain: float,
+                   model_params: tuple[tuple[str, float], ...] = ()) -> np.ndarray:
+        """The controller kernels' constants for a parameter set, as `ChainController` builds them."""
+        key = (p_explore, p_chain, model_params)
+        if key not in self._controllers:
+            self._controllers[key] = ChainController(p_explore, p_chain, layout=self.world.layout,
+                                                     **dict(model_params))._kernel_constants
+        return self._controllers[key]
+
+    def _start(self, b: int, trial: EngineTrial) -> dict[int, float]:
+        """Lay out slot b for `trial`, seed the controller's stream, reset its memory; returns the sample steps."""
+        sample_steps = self._lay_out(b, trial)
+        self.ctrl[6][b] = self._constants(trial.p_explore_to_chain, trial.p_chain_to_explore, trial.model_params)
+        self.ctrl[7][b] = stream_state(trial.resolved_policy_seed, POLICY_STREAM)
+        w = self.world
+        ek.begin(w.arrays, b, w.params, w.ir_offsets, w.high, w.obs, w.sense, self.ctrl, self.meas)
+        return sample_steps
+
+    def _advance(self) -> None:
+        w = self.world
+        ek.run(w.arrays, w.params, w.ir_offsets, w.high, w.obs, w.sense, w.physics, self.ctrl, self.meas,
+               self.work, self.status, self.max_steps, self.steps_per_call)

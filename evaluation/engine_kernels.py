@@ -19,7 +19,9 @@ import numpy as np
 
 from chainenv import batch_kernels as bk
 from chainenv import kernels
+from policies import behaviour_kernels as pk
 from policies import controller_kernels as ck
+from policies import learned_kernels as lk
 
 _jit = numba.njit(cache=True, nogil=True)
 _inline = numba.njit(cache=True, nogil=True, inline="always")  # compiled into the caller: a call would pass the
@@ -32,13 +34,16 @@ SEARCH = ck.SEARCH
 N_LEDS, N_COLOURS, BLOB_FIELDS = ck.N_LEDS, ck.N_COLOURS, ck.BLOB_FIELDS
 CONTROLLER_BEARINGS = 1  # the controller reads the bearing of each colour's nearest blob only (`ck._nearest`)
 TURN_LOW, TURN_HIGH = 3, 15  # schemas.SEARCH_TURN_STEPS, restated for the cache (checked in evaluation.engine)
+FULL_BEARINGS = -1  # a learned policy reads every blob's bearing
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, ck)
+LEARNED_DIGEST = bk.source_digest(kernels, bk, ck, pk, lk)  # the learned-policy loop's callees
 
 
 def _build(digest: int) -> None:
     """Define this module's kernels as closures over `digest`. They find each other as module globals, not as
     closure cells: numba pickles closure values into its cache key, and a dispatcher's pickle differs per process."""
-    global _mark_explored, _measure, begin, controller_transition, controller_act, _control_step, run
+    global _mark_explored, _measure, begin, first_observation, finish_step, controller_transition, \
+        controller_act, _control_step, run
     @_jit
     def _mark_explored(w: tuple, b: int, grid: np.ndarray, cell_size: float, half_size: float) -> None:
         """`measures.ExplorationGrid.update`: cells whose centre lies within the red range of a lit robot."""
@@ -60,8 +65,9 @@ def _build(digest: int) -> None:
                         grid[ix, iy] = True
 
     @_inline
-    def _measure(w: tuple, b: int, ctrl: tuple, meas: tuple) -> None:
-        """Mark the explored cells and, at a requested step, record a sample (`SAMPLE_FIELDS`)."""
+    def _measure(w: tuple, b: int, behaviour: np.ndarray, meas: tuple) -> None:
+        """Mark the explored cells and, at a requested step, record a sample (`SAMPLE_FIELDS`; the behaviour counts
+        from `behaviour` (n,), the controller's, or none from an empty array)."""
         _ = digest
         if not meas[0][b]:  # before unpacking the tuple: most trials take no samples
             return
@@ -79,7 +85,6 @@ def _build(digest: int) -> None:
         samples[b, k, 1] = robots
         samples[b, k, 2] = reach
         samples[b, k, 3] = n_chains
-        behaviour = ctrl[0][b]
         for kind in range(4):
             samples[b, k, 4 + kind] = 0
         for i in range(behaviour.shape[0]):
@@ -102,9 +107,34 @@ def _build(digest: int) -> None:
             circle_sign[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
             turn_steps[i] = 0
             turn_sign[i] = 1.0
+        first_observation(w, b, params, ir_offsets, high, obs, sense, behaviour, meas, CONTROLLER_BEARINGS)
+
+    @_inline
+    def first_observation(w: tuple, b: int, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray,
+                          obs: np.ndarray, sense: tuple, behaviour: np.ndarray, meas: tuple, bearings: int) -> None:
+        """The start of slot b's trial after its policy's memory: the path test and measures at time 0, then the
+        first observation (`bk.observe`'s `bearings`)."""
+        _ = digest
         bk.track_path(w, b, params)
-        _measure(w, b, ctrl, meas)
-        bk.observe(w, b, params, ir_offsets, high, obs[b], sense, CONTROLLER_BEARINGS)
+        _measure(w, b, behaviour, meas)
+        bk.observe(w, b, params, ir_offsets, high, obs[b], sense, bearings)
+
+    @_inline
+    def finish_step(w: tuple, b: int, wheels: np.ndarray, params: np.ndarray, ir_offsets: np.ndarray,
+                    high: np.ndarray, o: np.ndarray, sense: tuple, phys: tuple, behaviour: np.ndarray, meas: tuple,
+                    max_steps: np.ndarray, bearings: int) -> int:
+        """The rest of slot b's control step once its wheels (n, 2) and LEDs are set: the physics, the path test
+        and measures, then the slot's status and, while it runs, its next observation o (n, size)."""
+        _ = digest
+        bk.physics_step(w, b, wheels, params, phys)
+        succeeded = bk.track_path(w, b, params)
+        _measure(w, b, behaviour, meas)
+        if succeeded:
+            return SUCCEEDED
+        if w[14][b] >= max_steps[b]:
+            return TRUNCATED
+        bk.observe(w, b, params, ir_offsets, high, o, sense, bearings)
+        return RUNNING
 
     @_inline
     def controller_transition(o: np.ndarray, b: int, ctrl: tuple, join: np.ndarray, leave: np.ndarray) -> bool:
@@ -150,15 +180,8 @@ def _build(digest: int) -> None:
             for i in range(n):
                 signs[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
         controller_act(o, b, ctrl, starts, signs, actions, wheels, w[8][b])
-        bk.physics_step(w, b, wheels, params, phys)
-        succeeded = bk.track_path(w, b, params)
-        _measure(w, b, ctrl, meas)
-        if succeeded:
-            return SUCCEEDED
-        if w[14][b] >= max_steps[b]:
-            return TRUNCATED
-        bk.observe(w, b, params, ir_offsets, high, o, sense, CONTROLLER_BEARINGS)
-        return RUNNING
+        return finish_step(w, b, wheels, params, ir_offsets, high, o, sense, phys, ctrl[0][b], meas, max_steps,
+                           CONTROLLER_BEARINGS)
 
     @_jit
     def run(w: tuple, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray, sense: tuple,
@@ -177,3 +200,73 @@ def _build(digest: int) -> None:
 
 
 _build(DEPENDENCY_DIGEST)
+
+
+def _build_learned(digest: int) -> None:
+    """The learned-policy loop, as closures over `digest` (its callees include the primitives' and the network's
+    kernels, which the reference loop does not call)."""
+    global begin_learned, run_learned
+
+    @_jit
+    def begin_learned(w: tuple, b: int, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray,
+                      obs: np.ndarray, sense: tuple, meas: tuple, no_behaviours: np.ndarray) -> None:
+        """Start the trial laid out in slot b (its policy's memory is set by the driver): time 0's path test and
+        measures, the first full observation."""
+        _ = digest
+        first_observation(w, b, params, ir_offsets, high, obs, sense, no_behaviours, meas, FULL_BEARINGS)
+
+    @_jit
+    def run_learned(w: tuple, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray,
+                    sense: tuple, phys: tuple, meas: tuple, status: np.ndarray, max_steps: np.ndarray, n_steps: int,
+                    net: tuple, decide: tuple, memory: tuple, fixed: tuple, work: tuple) -> int:
+        """Advance every running slot by up to n_steps control steps under a learned model; returns the env-steps
+        done. Each control step makes one forward pass over the robots of every running slot that decides at it
+        (every `decision_steps` steps of its trial), then, slot by slot, their decisions, the actions (the
+        primitives' at the behaviours level), physics, path test and measures.
+
+        net: the `learned_kernels.Network` arrays (weights, biases, layers), its inputs (B x n, input size) and
+        `new_buffers`; decide: settings (behaviours level, deterministic, min_probability, decision_steps, previous
+        primitive in the input, number of outputs), per slot the primitives (B, n), the wheel actions (B, n, 6)
+        float32, the sampling streams (B, 4) and its first input row (B,); memory and fixed: the primitives'
+        (`behaviour_kernels.executor_memory`; front IR, IR directions, constants); work: `executor_work`'s arrays,
+        wheels (n, 2), an empty behaviour array (learned policies report none)."""
+        done = 0 * digest
+        weights, biases, layers, inputs, buffers = net
+        settings, choices, held, streams, first_row = decide
+        behaviours, deterministic, floor = settings[0] > 0.0, settings[1] > 0.0, settings[2]
+        every, with_previous, n_actions = int(settings[3]), settings[4] > 0.0, int(settings[5])
+        actions, wheels, no_behaviours = work[2], work[3], work[4]
+        n = obs.shape[1]
+        for _ in range(n_steps):
+            rows = 0
+            for b in range(status.shape[0]):
+                first_row[b] = -1
+                if status[b] == RUNNING and w[14][b] % every == 0:
+                    lk.model_input(obs[b], choices[b], w[14][b] > 0, with_previous, inputs, rows)
+                    first_row[b] = rows
+                    rows += n
+            out = lk.forward(inputs, rows, weights, biases, layers, buffers)
+            running = False
+            for b in range(status.shape[0]):
+                if status[b] != RUNNING:
+                    continue
+                running = True
+                row = first_row[b]
+                if behaviours:
+                    if row >= 0:
+                        lk.choose_primitives(out, row, n_actions, deterministic, floor, streams[b], choices[b])
+                    pk.act(obs[b], choices[b], b, memory, fixed, work)
+                    bk.split_actions(actions, wheels, w[8][b])
+                else:
+                    if row >= 0:
+                        lk.wheel_actions(out, row, held[b])
+                    bk.split_actions(held[b], wheels, w[8][b])
+                status[b] = finish_step(w, b, wheels, params, ir_offsets, high, obs[b], sense, phys, no_behaviours,
+                                        meas, max_steps, FULL_BEARINGS)
+                done += 1
+            if not running:
+                break
+        return done
+
+
+_build_learned(LEARNED_DIGEST)

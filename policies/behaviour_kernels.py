@@ -28,8 +28,11 @@ from policies import controller_kernels as ck
 from policies import schemas
 from policies.behaviour_wrapper import EXECUTOR_SEED_STREAM, PRIMITIVE_PARAMS, Primitive
 from policies.controller import ChainController
+from policies.params import ControllerParams
 
 _jit = numba.njit(cache=True, nogil=True)
+_inline = numba.njit(cache=True, nogil=True, inline="always")  # compiled into its callers (run_decisions, and
+# evaluation.engine_kernels' learned-policy loop)
 
 SEARCH, OUTWARD, HOMEWARD, HOLD, APPROACH_PREY = 0, 1, 2, 3, 4  # `Primitive`, restated for numba's cache
 TURN_LOW, TURN_HIGH = 3, 15  # `schemas.SEARCH_TURN_STEPS`, restated for numba's cache
@@ -39,16 +42,17 @@ if tuple(Primitive) != (SEARCH, OUTWARD, HOMEWARD, HOLD, APPROACH_PREY) or (TURN
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, batch_env, ck)
 
 
-def executor_constants() -> np.ndarray:
+def executor_constants(params: ControllerParams = PRIMITIVE_PARAMS) -> np.ndarray:
     """The controller kernels' constants (`controller_kernels.CONSTANT_NAMES`) with the primitives' distances and
-    gains (`PRIMITIVE_PARAMS`); the transition probabilities in it are unused."""
-    return ChainController(**dataclasses.asdict(PRIMITIVE_PARAMS))._kernel_constants
+    gains (`PRIMITIVE_PARAMS`, or a model card's `policies.learned.SCHEMA_PARAMS`); the transition probabilities in
+    it are unused."""
+    return ChainController(**dataclasses.asdict(params))._kernel_constants
 
 
 def _build(digest: int) -> None:
     """Define the kernels as closures over `digest`; they find each other as module globals (see
     `evaluation.engine_kernels._build`)."""
-    global _update_follow, execute, run_decisions
+    global _update_follow, execute, act, run_decisions
 
     @_jit
     def _update_follow(obs: np.ndarray, i: int, ir_count: int, k: int, choice: int, follow: np.ndarray,
@@ -99,6 +103,28 @@ def _build(digest: int) -> None:
             ck.write_action(obs, i, ir_count, x, y, led, ir_directions, c, actions)
             previous[i] = choice
 
+    @_inline
+    def act(obs: np.ndarray, choices: np.ndarray, b: int, memory: tuple, fixed: tuple, work: tuple) -> None:
+        """One control step of env b's primitives: the search walk's draws from b's stream when some robot
+        searches (as the numpy executor draws them), then `execute` into work[2], the actions (n, 6) float32.
+        memory, fixed and work as `run_decisions` takes them."""
+        _ = digest
+        follow, previous, circle_sign, turn_steps, turn_sign, streams = memory
+        front_ir, ir_directions, c = fixed
+        starts, signs, actions = work[0], work[1], work[2]
+        rng = streams[b]
+        n = choices.shape[0]
+        searching = False
+        for i in range(n):
+            searching = searching or choices[i] == SEARCH
+        if searching:
+            for i in range(n):
+                starts[i] = TURN_LOW + int(bk.uniform(rng) * (TURN_HIGH - TURN_LOW))
+            for i in range(n):
+                signs[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
+        execute(obs, choices, follow[b], previous[b], circle_sign[b], turn_steps[b], turn_sign[b], starts, signs,
+                front_ir, ir_directions, c, actions)
+
     @_jit
     def run_decisions(w: tuple, params: np.ndarray, ir_offsets: np.ndarray, high: np.ndarray, obs: np.ndarray,
                       sense: tuple, phys: tuple, episode: tuple, wheels: np.ndarray, choices: np.ndarray,
@@ -111,25 +137,13 @@ def _build(digest: int) -> None:
         fixed: front_ir, ir_directions, the constants; work: starts, signs (n,), actions (n, 6) float32 and float64.
         """
         _ = digest
-        follow, previous, circle_sign, turn_steps, turn_sign, streams = memory
-        front_ir, ir_directions, c = fixed
-        starts, signs, actions, matrix = work
+        actions, matrix = work[2], work[3]
         n = choices.shape[1]
         for b in range(choices.shape[0]):
             total = 0.0
             state = RUNNING
-            rng = streams[b]
             for _ in range(decision_steps):
-                searching = False
-                for i in range(n):
-                    searching = searching or choices[b, i] == SEARCH
-                if searching:  # the numpy executor draws the walk's numbers when some robot searches
-                    for i in range(n):
-                        starts[i] = TURN_LOW + int(bk.uniform(rng) * (TURN_HIGH - TURN_LOW))
-                    for i in range(n):
-                        signs[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
-                execute(obs[b], choices[b], follow[b], previous[b], circle_sign[b], turn_steps[b], turn_sign[b],
-                        starts, signs, front_ir, ir_directions, c, actions)
+                act(obs[b], choices[b], b, memory, fixed, work)
                 for i in range(n):
                     for j in range(actions.shape[1]):
                         matrix[i, j] = actions[i, j]
@@ -145,6 +159,28 @@ def _build(digest: int) -> None:
 _build(DEPENDENCY_DIGEST)
 
 
+def executor_memory(size: int, n: int) -> tuple:
+    """The primitives' memory of `size` envs of n robots, as `run_decisions` and `act` take it: per env (size, n)
+    follow, previous, circle_sign, turn_steps, turn_sign, and (size, 4) the draw streams."""
+    return (np.zeros((size, n), dtype=np.int64), np.full((size, n), -1, dtype=np.int64), np.ones((size, n)),
+            np.zeros((size, n), dtype=np.int64), np.ones((size, n)), np.zeros((size, 4), dtype=np.uint64))
+
+
+def executor_work(n: int) -> tuple:
+    """`act`'s work arrays for n robots: the search walk's draws starts and signs (n,), the actions (n, 6) float32."""
+    return np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 6), dtype=np.float32)
+
+
+def forget(memory: tuple, b: int) -> None:
+    """Env b's memory as `BehaviourExecutor.reset` leaves it; the circle signs are the next draws of b's stream."""
+    follow, previous, circle_sign, turn_steps, turn_sign, streams = memory
+    follow[b] = 0
+    previous[b] = -1
+    circle_sign[b] = [-1.0 if bk.uniform(streams[b]) < 0.5 else 1.0 for _ in range(follow.shape[1])]
+    turn_steps[b] = 0
+    turn_sign[b] = 1.0
+
+
 class BatchBehaviours:
     """Primitive choices (B, n) for a `BatchEnv`, each held for `decision_steps` control steps, in one call."""
 
@@ -153,29 +189,21 @@ class BatchBehaviours:
             raise ValueError(f"decision_steps = {decision_steps!r} must be a positive int")
         self.env = env
         self.decision_steps = decision_steps
-        size, n, layout = env.size, env.n_robots, env.layout
-        self.memory = (np.zeros((size, n), dtype=np.int64), np.full((size, n), -1, dtype=np.int64),
-                       np.ones((size, n)), np.zeros((size, n), dtype=np.int64), np.ones((size, n)),
-                       np.zeros((size, 4), dtype=np.uint64))
-        self.fixed = (layout.front_ir, layout.ir_directions, executor_constants())
-        self.work = (np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 6), dtype=np.float32),
-                     np.zeros((n, 6)))
-        self._seeded = np.zeros(size, dtype=bool)
+        self.memory = executor_memory(env.size, env.n_robots)
+        self.fixed = (env.layout.front_ir, env.layout.ir_directions, executor_constants())
+        self.work = (*executor_work(env.n_robots), np.zeros((env.n_robots, 6)))
+        self._seeded = np.zeros(env.size, dtype=bool)
 
     def reset(self, b: int, seed: int | None = None) -> None:
         """Forget env b's memory, as `BehaviourExecutor.reset`: a seed restarts its draw stream, None continues
         it; the circle signs are its first draws."""
-        follow, previous, circle_sign, turn_steps, turn_sign, streams = self.memory
+        streams = self.memory[5]
         if seed is not None:
             streams[b] = stream_state(seed, EXECUTOR_SEED_STREAM)
         elif not self._seeded[b]:  # never seeded: fresh entropy, as a new `BehaviourExecutor`
             streams[b] = np.random.SeedSequence().generate_state(4, dtype=np.uint64)
         self._seeded[b] = True
-        follow[b] = 0
-        previous[b] = -1
-        circle_sign[b] = [-1.0 if bk.uniform(streams[b]) < 0.5 else 1.0 for _ in range(self.env.n_robots)]
-        turn_steps[b] = 0
-        turn_sign[b] = 1.0
+        forget(self.memory, b)
 
     def step(self, choices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Run choices (B, n) of `Primitive` values in every env; returns (summed rewards (B,), status (B,)),
