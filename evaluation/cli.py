@@ -118,7 +118,8 @@ def _runner_args(p: argparse.ArgumentParser) -> None:
     p.set_defaults(subparser=p)
     p.add_argument("--engine", choices=ENGINES, default="env",
                    help="env: the PettingZoo env (pymunk), any policy; compiled: the batched compiled engine, "
-                        "reference policy only, about 10x faster (its own trial keys; README, Evaluation)")
+                        "about 10x faster, for the reference policy and learned models "
+                        "(policies.learned.from_file:path=...,digest=...) (its own trial keys; README, Evaluation)")
 
 
 def build_parser() -> argparse.ArgumentParser:

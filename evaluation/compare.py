@@ -35,7 +35,7 @@ def run_compare(policies: list[PolicySpec], setups: list[Setup], seeds: list[int
     """Run every policy on every setup and seed (resuming from `db`), then write compare.md and compare.png/svg.
 
     `config_overrides` (chainenv config fields) apply to every trial and are part of each stored key. engine:
-    'env' (the PettingZoo env, pymunk) or 'compiled' (the batched engine, reference policy only)."""
+    'env' (the PettingZoo env, pymunk) or 'compiled' (the batched engine: the reference policy and learned models)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cells = make_cells(policies, setups, seeds, time_limit, config_overrides=config_overrides)

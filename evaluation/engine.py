@@ -28,7 +28,7 @@ import chainenv
 from chainenv.batch import BatchWorld, check_seed, stream_state
 from evaluation import engine_kernels as ek
 from evaluation.measures import ExplorationGrid
-from evaluation.policies import REFERENCE_DEFAULTS
+from evaluation.policies import REFERENCE_DEFAULTS, PolicySpec
 from evaluation.setups import TIME_LIMIT, Setup
 from evaluation.trial import Sample, TrialResult, _sample_steps, code_version, default_policy_seed
 from policies import ChainController, ControllerParams, schemas
@@ -64,7 +64,8 @@ def check_engine(engine: str) -> None:
 
 @dataclass(frozen=True)
 class EngineTrial:
-    """One trial: the reference controller with (P(e->c), P(c->e)) on `setup` from env seed `seed`."""
+    """One trial: the reference controller with (P(e->c), P(c->e)) on `setup` from env seed `seed`, or, with
+    `learned`, that learned model (the controller's pair and parameters then unused)."""
 
     setup: Setup
     seed: int
@@ -75,6 +76,7 @@ class EngineTrial:
     sample_times: tuple[float, ...] = ()
     config_overrides: dict[str, Any] = field(default_factory=dict)
     model_params: tuple[tuple[str, float], ...] = ()  # `ControllerParams` fields that differ from the defaults
+    learned: PolicySpec | None = None  # a learned model's spec instead of the controller (`evaluation.learned_engine`)
 
     @property
     def resolved_policy_seed(self) -> int:
@@ -82,11 +84,17 @@ class EngineTrial:
 
 
 def trial_of(cell: Cell) -> EngineTrial:
-    """The engine trial of a sweep cell of the reference policy."""
+    """The engine trial of a sweep cell of the reference policy or of a learned model."""
+    from evaluation.learned_engine import LEARNED_POLICY
+
     params = cell.policy.params
+    if cell.policy.name == LEARNED_POLICY:
+        return EngineTrial(cell.setup, cell.seed, policy_seed=cell.policy_seed, time_limit=cell.time_limit,
+                           sample_times=cell.sample_times, config_overrides=cell.config_overrides,
+                           learned=cell.policy)
     if cell.policy.name != COMPILED_POLICY or set(params) - set(PARAMETERS):
         raise ValueError(f"engine 'compiled' runs only the {COMPILED_POLICY!r} policy with parameters "
-                         f"{PARAMETERS}, not {cell.policy.label}")
+                         f"{PARAMETERS}, or a learned model ({LEARNED_POLICY}), not {cell.policy.label}")
     return EngineTrial(cell.setup, cell.seed, *(params.get(name, REFERENCE_DEFAULTS[name]) for name in PAIR),
                        policy_seed=cell.policy_seed, time_limit=cell.time_limit, sample_times=cell.sample_times,
                        config_overrides=cell.config_overrides,
@@ -99,23 +107,38 @@ def run_compiled(trials: Sequence[EngineTrial], batch_size: int = BATCH_SIZE,
     for name, value in (("batch_size", batch_size), ("steps_per_call", steps_per_call)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name} must be a positive int, got {value!r}")
-    groups: dict[tuple[int, str], list[int]] = {}
-    checked: dict[tuple, chainenv.ChainEnvConfig | None] = {}  # configs and pairs validated so far
+    check_trials(trials)
+    groups: dict[tuple[int, str, str], list[int]] = {}
     for index, trial in enumerate(trials):
-        _check_trial(trial, checked)
-        groups.setdefault((trial.setup.n_robots, json.dumps(trial.config_overrides, sort_keys=True)), []).append(index)
+        model = "" if trial.learned is None else trial.learned.params_json
+        groups.setdefault((trial.setup.n_robots, json.dumps(trial.config_overrides, sort_keys=True), model),
+                          []).append(index)
     results: list[TrialResult | None] = [None] * len(trials)
-    for (n_robots, overrides), indices in groups.items():
+    for (n_robots, overrides, model), indices in groups.items():
         config = chainenv.make_config(n_robots=n_robots, prey_distance=None, **json.loads(overrides))
-        runner = _BatchRunner(config, min(batch_size, len(indices)), steps_per_call)
+        size = min(batch_size, len(indices))
+        if model:
+            from evaluation.learned_engine import LearnedRunner
+
+            runner: SlotRunner = LearnedRunner(config, trials[indices[0]].learned, size, steps_per_call)
+        else:
+            runner = _BatchRunner(config, size, steps_per_call)
         for index, result in runner.run([(i, trials[i]) for i in indices]):
             results[index] = result
     return results  # type: ignore[return-value]
 
 
+def check_trials(trials: Sequence[EngineTrial]) -> None:
+    """Refuse, with a ValueError naming it, the first trial the engine cannot run: every check `run_compiled` makes
+    before its first trial starts."""
+    checked: dict[tuple, chainenv.ChainEnvConfig | None] = {}  # configs, pairs and models validated so far
+    for trial in trials:
+        _check_trial(trial, checked)
+
+
 def _check_trial(trial: EngineTrial, checked: dict[tuple, chainenv.ChainEnvConfig | None]) -> None:
-    """Refuse what the engine cannot run, naming it, before any trial starts. `checked` keeps the configs and
-    pairs validated so far (a sweep's trials share a few), so that each is validated once."""
+    """Refuse what the engine cannot run, naming it, before any trial starts. `checked` keeps the configs,
+    pairs and models validated so far (a sweep's trials share a few), so that each is validated once."""
     if not isinstance(trial, EngineTrial):
         raise ValueError(f"trials must be EngineTrial values, got {type(trial).__name__}")
     if not isinstance(trial.setup, Setup):
@@ -133,10 +156,18 @@ def _check_trial(trial: EngineTrial, checked: dict[tuple, chainenv.ChainEnvConfi
         raise ValueError(f"time_limit must be a positive finite number of seconds, got {trial.time_limit!r}")
     check_seed(trial.seed)
     check_seed(trial.resolved_policy_seed)
-    pair_key = ("pair", trial.p_explore_to_chain, trial.p_chain_to_explore)
-    if pair_key not in checked:
-        ChainController(trial.p_explore_to_chain, trial.p_chain_to_explore)  # probabilities in [0, 1]
-        checked[pair_key] = None
+    if trial.learned is None:
+        pair_key = ("pair", trial.p_explore_to_chain, trial.p_chain_to_explore)
+        if pair_key not in checked:
+            ChainController(trial.p_explore_to_chain, trial.p_chain_to_explore)  # probabilities in [0, 1]
+            checked[pair_key] = None
+    else:
+        model_key = ("model", trial.learned.params_json, trial.setup.n_robots, setup_key[1])
+        if model_key not in checked:
+            from evaluation.learned_engine import check_fits
+
+            check_fits(trial.learned, config)  # the model loads, the engine runs it, its layout is the config's
+            checked[model_key] = None
     _sample_steps(trial.sample_times, config.control_dt, trial.time_limit)  # instants inside the trial
 
 

@@ -63,7 +63,8 @@ def race(name: str, candidates: list[PolicySpec], instances: list[Instance], sto
          backend: Backend | None = None, progress: bool = True, engine: str = "env",
          config_overrides: dict[str, Any] | None = None) -> RaceResult:
     """Race `candidates` over `instances` in blocks of `block`, storing every trial in `store`; `engine` 'compiled'
-    runs the trials in the batched engine (the reference policy only); `config_overrides` apply to every trial."""
+    runs the trials in the batched engine (the reference policy and learned models); `config_overrides` apply to
+    every trial."""
     if block < 1 or first_test < 2:
         raise ValueError(f"race block = {block} and first_test = {first_test}: need block >= 1, first_test >= 2")
     candidates = [resolve_spec(c) for c in candidates]

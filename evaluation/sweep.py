@@ -93,7 +93,7 @@ def execute_cell(cell: Cell) -> Outcome:
 
 @dataclass(frozen=True)
 class Batch:
-    """Cells of the reference controller run together by the compiled engine (`--engine compiled`)."""
+    """Cells run together by the compiled engine (`--engine compiled`)."""
 
     cells: tuple[Cell, ...]
 
@@ -208,7 +208,8 @@ def run_sweep(cells: list[Cell], store: Store, workers: int | None = None, backe
               progress: bool = True, version: str | None = None, engine: str = "env") -> dict[str, int]:
     """Run the cells not yet stored under `version` (default: the engine's code version, `engine_version`);
     returns counts of 'skipped', 'ok', 'failed' and 'successes' of this run. Default workers: one per core; 1 runs
-    in this process. engine 'compiled' runs the cells in batches of the compiled engine (reference policy only)."""
+    in this process. engine 'compiled' runs the cells in batches of the compiled engine (the reference policy and
+    learned models)."""
     from evaluation.engine import check_engine, engine_version
 
     check_engine(engine)
@@ -218,6 +219,8 @@ def run_sweep(cells: list[Cell], store: Store, workers: int | None = None, backe
         check_compiled_policies(c.policy for c in cells)
     check_policies(c.policy for c in cells)
     check_setups(cells)
+    if engine == "compiled":
+        check_compiled_cells(cells)
     store.check_code_version(version)
     done = store.done_keys()
     pending: dict[str, Cell] = {}
@@ -301,14 +304,27 @@ def check_setups(cells: Iterable[Cell]) -> None:
 
 
 def check_compiled_policies(specs: Iterable[PolicySpec]) -> None:
-    """The compiled engine runs the reference controller only: refuse any other policy by name."""
+    """The compiled engine runs the reference controller and learned models only: refuse any other policy by name."""
     from evaluation.engine import COMPILED_POLICY, PARAMETERS
+    from evaluation.learned_engine import LEARNED_POLICY
 
-    others = sorted({spec.label for spec in specs
-                     if spec.name != COMPILED_POLICY or set(spec.params) - set(PARAMETERS)})
+    others = sorted({spec.label for spec in specs if spec.name != LEARNED_POLICY
+                     and (spec.name != COMPILED_POLICY or set(spec.params) - set(PARAMETERS))})
     if others:
         raise SweepError(f"engine 'compiled' runs only the {COMPILED_POLICY!r} policy with parameters "
-                         f"{', '.join(PARAMETERS)}, not {', '.join(others)}; use --engine env for it")
+                         f"{', '.join(PARAMETERS)}, or a learned model ({LEARNED_POLICY}:path=...,digest=...), not "
+                         f"{', '.join(others)}; use --engine env for it")
+
+
+def check_compiled_cells(cells: list[Cell]) -> None:
+    """Every check the compiled engine makes before a trial starts (a learned model's digest, file, kind and
+    observation layout against each setup's config), here, so that a bad cell stops the sweep before it starts."""
+    from evaluation.engine import check_trials, trial_of
+
+    try:
+        check_trials([trial_of(cell) for cell in cells])
+    except ValueError as error:
+        raise SweepError(str(error)) from None
 
 
 def check_policies(specs: Iterable[PolicySpec]) -> None:

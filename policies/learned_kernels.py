@@ -156,7 +156,8 @@ def forward(inputs: np.ndarray, rows: int, weights: np.ndarray, biases: np.ndarr
     `buffers` (2, >= rows x the widest layer) float32, valid until the next call."""
     x = inputs
     for layer in range(layers.shape[0]):
-        offset, bias, width, size = layers[layer, OFFSET], layers[layer, BIAS], layers[layer, WIDTH], layers[layer, INPUTS]
+        offset, bias = layers[layer, OFFSET], layers[layer, BIAS]
+        width, size = layers[layer, WIDTH], layers[layer, INPUTS]
         flat = buffers[layer % 2, :rows * width]
         out = flat.reshape(rows, width)
         _dense(x, rows, weights[offset:offset + width * size].reshape(width, size), biases[bias:bias + width], out)
@@ -187,10 +188,18 @@ def model_input(obs: np.ndarray, previous: np.ndarray, started: bool, with_previ
 
 
 @_inline
+def draw_uniforms(rng: np.ndarray, draws: np.ndarray) -> None:
+    """draws (n,): the next uniforms of a xoshiro256** stream (4,), one per robot in robot order."""
+    for i in range(draws.shape[0]):
+        draws[i] = bk.uniform(rng)
+
+
+@_inline
 def choose_primitives(logits: np.ndarray, row: int, n_actions: int, deterministic: bool, min_probability: float,
-                      rng: np.ndarray, choices: np.ndarray) -> None:
-    """choices (n,) from logits rows row..: the likeliest primitive, or one drawn (one uniform per robot from `rng`,
-    in robot order) from the softmax with probabilities under `min_probability` dropped unless the likeliest."""
+                      draws: np.ndarray, choices: np.ndarray) -> None:
+    """choices (n,) from logits rows row..: the likeliest primitive, or, with draws (n,) uniform in [0, 1), the one
+    each robot's draw picks from the softmax with probabilities under `min_probability` dropped unless the
+    likeliest (`LearnedPolicy._decide`)."""
     for i in range(choices.shape[0]):
         z = logits[row + i]
         best = 0
@@ -209,7 +218,7 @@ def choose_primitives(logits: np.ndarray, row: int, n_actions: int, deterministi
             p = math.exp(z[a] - z[best]) / total
             if p >= min_probability or p >= likeliest:
                 kept += p
-        draw = bk.uniform(rng) * kept
+        draw = draws[i] * kept
         cumulative = 0.0
         chosen = 0
         for a in range(n_actions):
