@@ -8,7 +8,7 @@ import platform
 import sys
 import time
 
-SECTIONS = ("throughput", "peers", "parts", "ablation", "trials", "memory", "training", "engine")
+SECTIONS = ("throughput", "peers", "parts", "ablation", "trials", "memory", "training", "engine", "learned")
 
 
 def parse_args(argv: list[str]) -> list[str]:

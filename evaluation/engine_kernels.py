@@ -229,13 +229,14 @@ def _build_learned(digest: int) -> None:
         primitive in the input, number of outputs), per slot the primitives (B, n), the wheel actions (B, n, 6)
         float32, the sampling streams (B, 4) and its first input row (B,); memory and fixed: the primitives'
         (`behaviour_kernels.executor_memory`; front IR, IR directions, constants); work: `executor_work`'s arrays,
-        wheels (n, 2), an empty behaviour array (learned policies report none), the sampling draws (n,)."""
+        wheels (n, 2), an empty behaviour array (learned policies report none), the sampling draws (n,) and
+        probabilities (outputs,)."""
         done = 0 * digest
         weights, biases, layers, inputs, buffers = net
         settings, choices, held, streams, first_row = decide
         behaviours, deterministic, floor = settings[0] > 0.0, settings[1] > 0.0, settings[2]
         every, with_previous, n_actions = int(settings[3]), settings[4] > 0.0, int(settings[5])
-        actions, wheels, no_behaviours, draws = work[2], work[3], work[4], work[5]
+        actions, wheels, no_behaviours, draws, probabilities = work[2], work[3], work[4], work[5], work[6]
         n = obs.shape[1]
         for _ in range(n_steps):
             rows = 0
@@ -256,7 +257,8 @@ def _build_learned(digest: int) -> None:
                     if row >= 0:
                         if not deterministic:
                             lk.draw_uniforms(streams[b], draws)
-                        lk.choose_primitives(out, row, n_actions, deterministic, floor, draws, choices[b])
+                        lk.choose_primitives(out, row, n_actions, deterministic, floor, draws, probabilities,
+                                             choices[b])
                     pk.act(obs[b], choices[b], b, memory, fixed, work)
                     bk.split_actions(actions, wheels, w[8][b])
                 else:

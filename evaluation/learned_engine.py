@@ -107,7 +107,8 @@ class LearnedRunner(SlotRunner):
                        np.zeros((size, 4), dtype=np.uint64), np.zeros(size, dtype=np.int64))
         self.memory = executor_memory(size, n)
         self.fixed = (layout.front_ir, layout.ir_directions, executor_constants(SCHEMA_PARAMS[card.schema_params]))
-        self.work = (*executor_work(n), np.zeros((n, 2)), np.zeros(0, dtype=np.int64), np.zeros(n))
+        self.work = (*executor_work(n), np.zeros((n, 2)), np.zeros(0, dtype=np.int64), np.zeros(n),
+                     np.zeros(network.outputs))
 
     def _start(self, b: int, trial: EngineTrial) -> dict[int, float]:
         """Lay out slot b for `trial`; seed its primitives' and its sampling streams from the policy seed and reset

@@ -8,10 +8,11 @@ turn a robot's outputs into its decision, as `LearnedPolicy._decide` does: the m
 sampled from the robot's stream with primitives less likely than `min_probability` never drawn (the likeliest
 kept); at the wheels level the mean action, clipped to [-1, 1] as SB3's `predict` clips it.
 
-Batch invariance: every row goes through the same instructions, whatever rows share its call. Rows are taken in
-blocks of four (a short last block padded with copies of its last row) and each output is one dot product whose
-summation order the compiled code fixes; so a row's outputs are the same bits alone or among a thousand others,
-which keeps a trial's result independent of its batch. The arithmetic is float32, as torch's, but not torch's bits:
+Batch invariance: every row goes through the same instructions, whatever rows share its call. The first layer
+goes row by row over the row's nonzero inputs (observations are mostly zeros); the others take rows in blocks of
+four (a short last block padded with copies of its last row), each output one dot product whose summation order
+the compiled code fixes. So a row's outputs are the same bits alone or among a thousand others, which keeps a
+trial's result independent of its batch. The arithmetic is float32, as torch's, but not torch's bits:
 the dot products' order is this kernel's and tanh is Eigen's rational approximation (float32 `ptanh`, within 2e-7
 of tanh), so the probabilities agree with the model's to about 1e-6 (tests/test_learned_engine.py), and sampled
 decisions agree with torch's wherever a draw is not within that of a boundary.
@@ -41,8 +42,9 @@ OFFSET, BIAS, WIDTH, INPUTS, ACTIVATION = range(5)  # the columns of `Network.la
 
 @dataclass(frozen=True)
 class Network:
-    """An MLP as flat float32 arrays: layer l's weights (WIDTH, INPUTS) row-major from `weights[OFFSET]`, its biases
-    from `biases[BIAS]`, widths padded to a multiple of OUT_BLOCK with zero rows; `outputs` is the real output size."""
+    """An MLP as flat float32 arrays: layer l's weights from `weights[OFFSET]`, (WIDTH, INPUTS) row-major, but the
+    first layer's (INPUTS, WIDTH); its biases from `biases[BIAS]`; widths padded to a multiple of OUT_BLOCK with
+    zeros; `outputs` is the real output size."""
 
     weights: np.ndarray  # (total,) float32
     biases: np.ndarray  # (total,) float32
@@ -85,7 +87,8 @@ def network_of(model: Any) -> Network:
         if rows and inputs != rows[-1][WIDTH]:  # the previous layer's padding reaches this one as zero inputs
             weight = np.pad(weight, ((0, 0), (0, rows[-1][WIDTH] - inputs)))
             inputs = weight.shape[1]
-        weights.append(np.pad(weight, ((0, padded - width), (0, 0))).astype(np.float32).ravel())
+        weight = np.pad(weight, ((0, padded - width), (0, 0))).astype(np.float32)
+        weights.append((weight if rows else weight.T).ravel())  # the first layer by input (`_sparse_first`)
         biases.append(np.pad(bias, (0, padded - width)).astype(np.float32))
         rows.append((w_offset, b_offset, padded, inputs, activation))
         w_offset += padded * inputs
@@ -128,6 +131,24 @@ def _dense(x: np.ndarray, rows: int, weights: np.ndarray, bias: np.ndarray, out:
 
 
 @_jit
+def _sparse_first(x: np.ndarray, rows: int, columns: np.ndarray, bias: np.ndarray, out: np.ndarray) -> None:
+    """out[:rows] = x[:rows] @ columns + bias for columns (K, J): the first layer, row by row over the row's nonzero
+    inputs in input order (an observation row is mostly zeros: about 10 of the clone's 88 inputs), each output
+    summed in that order, so a row's outputs depend on that row alone."""
+    width = columns.shape[1]
+    for r in range(rows):
+        h = out[r]
+        for j in range(width):
+            h[j] = bias[j]
+        for k in range(x.shape[1]):
+            value = x[r, k]
+            if value != 0.0:
+                column = columns[k]
+                for j in range(width):
+                    h[j] += value * column[j]
+
+
+@_jit
 def _activate(values: np.ndarray, activation: int) -> None:
     """Apply the activation in place: tanh as Eigen's float32 `ptanh` (a 13/6 rational on [-9, 9]), or ReLU."""
     if activation == RELU:
@@ -160,7 +181,12 @@ def forward(inputs: np.ndarray, rows: int, weights: np.ndarray, biases: np.ndarr
         width, size = layers[layer, WIDTH], layers[layer, INPUTS]
         flat = buffers[layer % 2, :rows * width]
         out = flat.reshape(rows, width)
-        _dense(x, rows, weights[offset:offset + width * size].reshape(width, size), biases[bias:bias + width], out)
+        if layer == 0:
+            _sparse_first(x, rows, weights[offset:offset + width * size].reshape(size, width),
+                          biases[bias:bias + width], out)
+        else:
+            _dense(x, rows, weights[offset:offset + width * size].reshape(width, size), biases[bias:bias + width],
+                   out)
         _activate(flat, layers[layer, ACTIVATION])
         x = out
     return x
@@ -196,10 +222,10 @@ def draw_uniforms(rng: np.ndarray, draws: np.ndarray) -> None:
 
 @_inline
 def choose_primitives(logits: np.ndarray, row: int, n_actions: int, deterministic: bool, min_probability: float,
-                      draws: np.ndarray, choices: np.ndarray) -> None:
+                      draws: np.ndarray, probabilities: np.ndarray, choices: np.ndarray) -> None:
     """choices (n,) from logits rows row..: the likeliest primitive, or, with draws (n,) uniform in [0, 1), the one
     each robot's draw picks from the softmax with probabilities under `min_probability` dropped unless the
-    likeliest (`LearnedPolicy._decide`)."""
+    likeliest (`LearnedPolicy._decide`). probabilities: (>= n_actions,) work space."""
     for i in range(choices.shape[0]):
         z = logits[row + i]
         best = 0
@@ -211,20 +237,19 @@ def choose_primitives(logits: np.ndarray, row: int, n_actions: int, deterministi
             continue
         total = 0.0
         for a in range(n_actions):
-            total += math.exp(z[a] - z[best])
+            probabilities[a] = math.exp(z[a] - z[best])
+            total += probabilities[a]
         likeliest = 1.0 / total
         kept = 0.0
         for a in range(n_actions):
-            p = math.exp(z[a] - z[best]) / total
-            if p >= min_probability or p >= likeliest:
-                kept += p
+            p = probabilities[a] / total
+            probabilities[a] = p if p >= min_probability or p >= likeliest else 0.0
+            kept += probabilities[a]
         draw = draws[i] * kept
         cumulative = 0.0
         chosen = 0
         for a in range(n_actions):
-            p = math.exp(z[a] - z[best]) / total
-            if p >= min_probability or p >= likeliest:
-                cumulative += p
+            cumulative += probabilities[a]
             if cumulative <= draw:
                 chosen += 1
         choices[i] = min(chosen, n_actions - 1)

@@ -78,7 +78,7 @@ def test_the_compiled_decisions_are_the_learned_policys():
         probs = np.exp(z - z.max(axis=1, keepdims=True))
         np.testing.assert_allclose(probs / probs.sum(axis=1, keepdims=True), expected, atol=1e-5)
         draws = copy.deepcopy(policy._rng).random((10, 1))[:, 0]  # the policy's next draws, replayed
-        lk.choose_primitives(logits, 0, network.outputs, False, 0.002, draws, choices)
+        lk.choose_primitives(logits, 0, network.outputs, False, 0.002, draws, np.zeros(network.outputs), choices)
         actions = policy.act(observations)
         np.testing.assert_array_equal(choices, policy.choices, err_msg=f"step {step}")
         held.update(policy.choices.tolist())
