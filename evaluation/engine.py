@@ -2,7 +2,8 @@
 
     results = run_compiled([EngineTrial(Setup(10, 1.8), seed) for seed in range(100)])
 
-Trials are grouped by N (and config overrides); each group runs in a `chainenv.batch.BatchWorld` of up to
+(Learned models run on it too, `EngineTrial(..., learned=spec)`: `evaluation.learned_engine`.) Trials are grouped
+by N (and config overrides, and model); each group runs in a `chainenv.batch.BatchWorld` of up to
 `batch_size` slots, refilled from the group's queue as trials end, and the loop (`evaluation.engine_kernels`) runs
 the physics, sensing, path test, measures and the controller's own kernels for many control steps per call. A
 trial's result depends only on its setup, seeds, parameters and time limit, never on its batch: a slot is laid out
@@ -40,7 +41,7 @@ if TYPE_CHECKING:
 ENGINE_VERSION = 1
 """Bumped whenever a change to the compiled engine changes what a trial gives (part of every stored key)."""
 ENGINES = ("env", "compiled")
-COMPILED_POLICY = "reference"  # the one policy the compiled engine runs
+COMPILED_POLICY = "reference"  # the controller's policy name (a learned model's: learned_engine.LEARNED_POLICY)
 PAIR = ("p_explore_to_chain", "p_chain_to_explore")
 PARAMETERS = PAIR + tuple(f.name for f in dataclasses.fields(ControllerParams))
 """The reference policy's parameters the compiled engine takes: the pair and the unpublished distances and gains."""

@@ -4,12 +4,15 @@ Each call advances every running env by up to `n_steps` control steps: the contr
 (`policies.controller_kernels.transition` and `act`, the very functions `ChainController` calls, with draws from
 the env's policy stream), the physics, the path test and success bookkeeping, the measures at the requested steps,
 then the next observation. An env that succeeds or reaches its time limit stops; the driver (`evaluation.engine`)
-collects it and lays out the next trial in its slot.
+collects it and lays out the next trial in its slot. `run_learned` is the same loop for a learned model
+(`evaluation.learned_engine`): one forward pass per control step over the robots of every running env
+(`policies.learned_kernels`), then each env's decisions, the primitives (`policies.behaviour_kernels.act`) and the
+same physics, path test and measures (`finish_step`, shared by both loops).
 
 numba's disk cache does not notice when a function this loop calls changes in another module, so the loop's
 functions are built as closures over a digest of those modules' sources (`DEPENDENCY_DIGEST`,
-`batch_kernels.source_digest`): any change to the controller's, the sensors' or the batch physics' kernels compiles
-them afresh.
+`batch_kernels.source_digest`; `LEARNED_DIGEST` for the learned loop): any change to the controller's, the sensors',
+the batch physics', the primitives' or the network's kernels compiles them afresh.
 """
 
 from __future__ import annotations
