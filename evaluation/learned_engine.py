@@ -28,7 +28,6 @@ from pathlib import Path
 import numpy as np
 
 import chainenv
-
 from chainenv.batch import stream_state
 from chainenv.sensors import layout_for
 from evaluation import engine_kernels as ek

@@ -33,6 +33,7 @@ from policies.learned import LearnedPolicy, file_digest  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 CLONE = ROOT / "models" / "clone_behaviours_10x1.8.zip"
 WHEELS = ROOT / "models" / "ppo_wheels_10x0.6.zip"
+BEHAVIOURS = ROOT / "models" / "ppo_behaviours_10x0.6.zip"
 FRAME_STACK = ROOT / "models" / "experiments" / "ppo_behaviours_fs4_10x0.6.zip"
 
 
@@ -128,11 +129,15 @@ def test_a_trial_alone_and_in_batches_gives_the_same_result_and_the_clone_forms_
     assert sampled and all(s.behaviours is None and 0 <= s.exploration <= 1 for r in sampled for s in r.samples)
 
 
-def test_a_wheels_model_runs_on_the_engine_alone_as_in_a_batch():
-    trials = [EngineTrial(Setup(10, 0.6), seed, learned=spec(WHEELS), time_limit=120.0) for seed in range(4)]
+@pytest.mark.parametrize("path", [WHEELS, BEHAVIOURS])
+def test_the_ppo_models_run_on_the_engine_alone_as_in_a_batch_and_the_behaviours_one_forms_paths(path):
+    """The wheels level, and a behaviours model deciding every 8 control steps with the PPO models' primitives."""
+    trials = [EngineTrial(Setup(10, 0.6), seed, learned=spec(path), time_limit=200.0) for seed in range(4)]
     in_batch = [comparable(r) for r in run_compiled(trials)]
     assert [comparable(run_compiled([t])[0]) for t in trials] == in_batch
     assert all(r.steps > 0 for r in in_batch)
+    if path == BEHAVIOURS:  # 100 % at (10, 0.6) on the env path, median 14 s (docs/learning.md)
+        assert sum(r.success for r in in_batch) >= 2, [r.first_path_time for r in in_batch]
 
 
 @pytest.mark.parametrize("learned, overrides, words", [
