@@ -20,7 +20,7 @@ BEHAVIOURS = ("search", "explore", "chain", "finished")
 _ROOT = Path(__file__).resolve().parent.parent
 TRIAL_CODE = ("chainenv", "policies", "evaluation/trial.py", "evaluation/measures.py", "evaluation/policies.py",
               "evaluation/setups.py", "evaluation/engine.py", "evaluation/engine_kernels.py",
-              "evaluation/engine_physics.py")
+              "evaluation/engine_physics.py", "evaluation/learned_engine.py")
 """The sources that decide what a trial records: the env, the policies, the trial loop and its measures, and the
 compiled engine."""
 
