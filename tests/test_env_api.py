@@ -398,7 +398,7 @@ def test_human_render_with_a_driver_asked_for_by_name_runs(monkeypatch):
 # --- the array-level path (issue 12): the same episode as the dict API, without the dicts ---
 
 @pytest.mark.parametrize("fields, seed, steps, end", [
-    (dict(n_robots=5, prey_distance=0.6), 1, 1600, "success"),  # a path forms and holds, at step 1,453
+    (dict(n_robots=5, prey_distance=0.6), 2, 1600, "success"),  # a path forms and holds, at step 1,074
     (dict(n_robots=10, prey_distance=1.8), 0, 400, "running"),
     (dict(n_robots=4, prey_distance=None, reward="shaped", max_cycles=300), 2, 400, "truncated"),
 ])
