@@ -28,7 +28,7 @@ import numpy as np
 import chainenv
 from chainenv.batch import BatchWorld, check_seed, stream_state
 from evaluation import engine_kernels as ek
-from evaluation.measures import ExplorationGrid
+from evaluation.measures import ExplorationGrid, TolerantHold
 from evaluation.policies import REFERENCE_DEFAULTS, PolicySpec
 from evaluation.setups import TIME_LIMIT, Setup
 from evaluation.trial import Sample, TrialResult, _sample_steps, code_version, default_policy_seed
@@ -186,6 +186,8 @@ class SlotRunner(ABC):
         grid = ExplorationGrid(config)
         self.grid_cells = grid.cells_per_side
         self.geometry = np.array([grid.cell_size, config.half_size])
+        hold = TolerantHold(config)
+        self.tolerant_limits = np.array([hold.required, hold.longest_step])
         self.status = np.zeros(size, dtype=np.int64)
         self.max_steps = np.zeros(size, dtype=np.int64)
         self.meas: tuple = ()  # the measures' arrays, sized in `run` for the queue's sample instants
@@ -205,7 +207,8 @@ class SlotRunner(ABC):
         cells = self.grid_cells if samples_width else 1
         self.meas = (np.zeros(size, dtype=np.bool_), np.zeros((size, cells, cells), dtype=np.bool_), self.geometry,
                      np.full((size, max(samples_width, 1)), -1, dtype=np.int64), np.zeros(size, dtype=np.int64),
-                     np.zeros((size, max(samples_width, 1), len(ek.SAMPLE_FIELDS))))
+                     np.zeros((size, max(samples_width, 1), len(ek.SAMPLE_FIELDS))), np.zeros((size, 3)),
+                     self.tolerant_limits)
         slots: list[tuple[int, EngineTrial, dict[int, float]] | None] = [None] * size
         wall = np.zeros(size)
         pending = list(reversed(queue))
@@ -236,7 +239,8 @@ class SlotRunner(ABC):
         dt = self.config.control_dt
         self.world.reset_slot(b, trial.seed, trial.setup.prey_distance)
         sample_steps = _sample_steps(trial.sample_times, dt, trial.time_limit)
-        on, grid, _, steps, n_samples, _ = self.meas
+        on, grid, _, steps, n_samples, _, tolerant, _ = self.meas
+        tolerant[b] = (np.nan, -np.inf, np.nan)  # a fresh `TolerantHold`
         on[b] = bool(sample_steps)
         grid[b] = False
         steps[b] = -1
@@ -251,6 +255,7 @@ class SlotRunner(ABC):
         success = bool(self.status[b] == ek.SUCCEEDED)
         steps = int(f("steps")[b])
         first = float(f("first_path_time")[b])
+        tolerant = float(self.meas[6][b, 2])
         rows = self.meas[5][b, :self.meas[4][b]]
         instants = [sample_steps[s] for s in sorted(sample_steps)]
         samples = tuple(Sample(time=instant, exploration=float(r[0]), chain_robots=int(r[1]), chain_reach=float(r[2]),
@@ -263,7 +268,7 @@ class SlotRunner(ABC):
                            first_path_time=None if math.isnan(first) else first,
                            path_robots=tuple(int(r) for r in f("path")[b, :f("path_length")[b]]) if success else None,
                            steps=steps, sim_time=round(steps * self.config.control_dt, 9), samples=samples,
-                           wall_time=wall_time)
+                           wall_time=wall_time, tolerant_completion_time=None if math.isnan(tolerant) else tolerant)
 
 
 class _BatchRunner(SlotRunner):

@@ -72,6 +72,9 @@ def load(spec: PolicySpec) -> tuple[LearnedPolicy, Network]:
         raise ValueError(f"policy {label}: engine 'compiled' runs models without a frame stack (this one: "
                          f"{card.frame_stack}) and samples behaviours-level models only (this one: "
                          f"{card.action_level}, deterministic={policy.deterministic}); use --engine env for it")
+    if card.explore != "orbit":
+        raise ValueError(f"policy {label}: engine 'compiled' runs the primitives' 'orbit' explore motion only (this "
+                         f"model's card: {card.explore!r}); use --engine env for it")
     return policy, network
 
 

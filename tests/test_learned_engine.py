@@ -202,3 +202,18 @@ def test_the_engine_runs_the_reference_without_torch_and_names_the_extra_a_learn
     assert result.returncode == 0, result.stderr
     steps, message = result.stdout.splitlines()
     assert int(steps) == 100 and "train" in message and "torch" in message
+
+
+def test_a_model_made_for_the_controllers_along_motion_is_refused(tmp_path):
+    """The compiled primitives pass members by the orbit only; a card asking for 'along' must use the env."""
+    from policies.learned import ModelCard
+    from training.imitation import make_model
+
+    layout = chainenv.parallel_env(n_robots=10, prey_distance=1.2).layout
+    card = ModelCard.for_layout(layout, "behaviours", previous_primitive=True, schema_params="controller",
+                                explore="along")
+    path = tmp_path / "along.zip"
+    make_model(card, net_arch=(8,)).save(path)
+    learned = PolicySpec(LEARNED_POLICY, {"path": str(path), "digest": file_digest(path)[:19]})
+    with pytest.raises(ValueError, match="'orbit' explore motion only"):
+        run_compiled([EngineTrial(Setup(10, 1.2), 0, learned=learned, time_limit=12.0)])
