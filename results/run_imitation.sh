@@ -41,8 +41,16 @@ floor)
     .venv/bin/python -m evaluation compare --policies "$learned,min_probability=0.002" --setups 10x1.8 --seeds 0-9 \
         --time-limit 10000 --db "$out/floor.db" --out "$out/floor" --workers 1 --no-progress
     ;;
+fresh)
+    # session 5: the floored clone on fresh seeds against today's controller (since the explore change), compiled
+    # engine; made by commit 0cc4d3e (run from a worktree of it to resume)
+    learned="policies.learned.from_file:path=$clone,digest=sha256-$(sha256sum "$clone" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies reference "$learned,min_probability=0.002" \
+        --setups 10x1.8 10x2.4 --seeds 10-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
+        --db "$out/compiled_seeds10-49/compare.db" --out "$out/compiled_seeds10-49"
+    ;;
 *)
-    echo "usage: $0 train|compare|floor" >&2
+    echo "usage: $0 train|compare|floor|fresh" >&2
     exit 2
     ;;
 esac
