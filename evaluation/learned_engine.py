@@ -72,9 +72,6 @@ def load(spec: PolicySpec) -> tuple[LearnedPolicy, Network]:
         raise ValueError(f"policy {label}: engine 'compiled' runs models without a frame stack (this one: "
                          f"{card.frame_stack}) and samples behaviours-level models only (this one: "
                          f"{card.action_level}, deterministic={policy.deterministic}); use --engine env for it")
-    if card.explore != "orbit":
-        raise ValueError(f"policy {label}: engine 'compiled' runs the primitives' 'orbit' explore motion only (this "
-                         f"model's card: {card.explore!r}); use --engine env for it")
     return policy, network
 
 
@@ -108,7 +105,8 @@ class LearnedRunner(SlotRunner):
         self.decide = (settings, np.zeros((size, n), dtype=np.int64), np.zeros((size, n, 6), dtype=np.float32),
                        np.zeros((size, 4), dtype=np.uint64), np.zeros(size, dtype=np.int64))
         self.memory = executor_memory(size, n)
-        self.fixed = (layout.front_ir, layout.ir_directions, executor_constants(SCHEMA_PARAMS[card.schema_params]))
+        constants = executor_constants(SCHEMA_PARAMS[card.schema_params], card.explore)
+        self.fixed = (layout.front_ir, layout.ir_directions, constants)
         self.work = (*executor_work(n), np.zeros((n, 2)), np.zeros(0, dtype=np.int64), np.zeros(n),
                      np.zeros(network.outputs))
 

@@ -26,7 +26,7 @@ from chainenv.batch import stream_state
 from chainenv.batch_env import RUNNING, BatchEnv
 from policies import controller_kernels as ck
 from policies import schemas
-from policies.behaviour_wrapper import EXECUTOR_SEED_STREAM, PRIMITIVE_PARAMS, Primitive
+from policies.behaviour_wrapper import EXECUTOR_SEED_STREAM, EXPLORE_MOTIONS, PRIMITIVE_PARAMS, Primitive
 from policies.controller import ChainController
 from policies.params import ControllerParams
 
@@ -42,11 +42,17 @@ if tuple(Primitive) != (SEARCH, OUTWARD, HOMEWARD, HOLD, APPROACH_PREY) or (TURN
 DEPENDENCY_DIGEST = bk.source_digest(kernels, bk, batch_env, ck)
 
 
-def executor_constants(params: ControllerParams = PRIMITIVE_PARAMS) -> np.ndarray:
+EXPLORE_ALONG = len(ck.CONSTANT_NAMES)  # the executor's constants end with 1.0 for explore 'along', 0.0 'orbit'
+
+
+def executor_constants(params: ControllerParams = PRIMITIVE_PARAMS, explore: str = "orbit") -> np.ndarray:
     """The controller kernels' constants (`controller_kernels.CONSTANT_NAMES`) with the primitives' distances and
-    gains (`PRIMITIVE_PARAMS`, or a model card's `policies.learned.SCHEMA_PARAMS`); the transition probabilities in
-    it are unused."""
-    return ChainController(**dataclasses.asdict(params))._kernel_constants
+    gains (`PRIMITIVE_PARAMS`, or a model card's `policies.learned.SCHEMA_PARAMS`), then the explore motion
+    (`behaviour_wrapper.EXPLORE_MOTIONS`) at `EXPLORE_ALONG`; the transition probabilities in it are unused."""
+    if explore not in EXPLORE_MOTIONS:
+        raise ValueError(f"explore {explore!r} is not one of {EXPLORE_MOTIONS}")
+    constants = ChainController(**dataclasses.asdict(params))._kernel_constants
+    return np.append(constants, 1.0 if explore == "along" else 0.0)
 
 
 def _build(digest: int) -> None:
@@ -56,20 +62,21 @@ def _build(digest: int) -> None:
 
     @_jit
     def _update_follow(obs: np.ndarray, i: int, ir_count: int, k: int, choice: int, follow: np.ndarray,
-                       previous: int, reached_below: float) -> bool:
+                       previous: int, reached_below: float, along: bool, link: float) -> bool:
         """`BehaviourExecutor._update_follow` for robot i: take the nearest chain colour when HOLD starts or the
         followed one is lost; OUTWARD and HOMEWARD go on to the next (previous) colour once the followed member
-        is reached. Returns whether the followed colour is in view."""
+        is reached (with `along`, only to one within `link` of it). Returns whether the followed colour is in
+        view."""
         _ = digest
         f = follow[i]
         lost = f == 0 or not ck._sees(obs, i, ir_count, k, f)  # LED 0 is no colour
         if lost or (choice == HOLD and previous != HOLD):
             f = ck.nearest_chain_led(obs, i, ir_count, k)
         reached = f != 0 and ck._distance_to(obs, i, ir_count, k, f) < reached_below
-        if reached and choice == OUTWARD and ck._sees(obs, i, ir_count, k, ck._next_led(f)):
-            f = ck._next_led(f)
-        elif reached and choice == HOMEWARD and ck._sees(obs, i, ir_count, k, ck._previous_led(f)):
-            f = ck._previous_led(f)
+        onward = ck._next_led(f) if choice == OUTWARD else ck._previous_led(f)
+        if reached and (choice == OUTWARD or choice == HOMEWARD) and (
+                ck._linked(obs, i, ir_count, k, f, onward, link) if along else ck._sees(obs, i, ir_count, k, onward)):
+            f = onward
         follow[i] = f
         return f != 0 and ck._sees(obs, i, ir_count, k, f)
 
@@ -87,12 +94,18 @@ def _build(digest: int) -> None:
         k = (obs.shape[1] - ir_count - ck.N_LEDS) // (ck.N_COLOURS * ck.BLOB_FIELDS)
         for i in range(obs.shape[0]):
             choice = choices[i]
-            tracked = _update_follow(obs, i, ir_count, k, choice, follow, previous[i], c[ck.REACHED])
+            along = c[EXPLORE_ALONG] > 0.5
+            tracked = _update_follow(obs, i, ir_count, k, choice, follow, previous[i], c[ck.REACHED], along,
+                                     c[ck.SUCCESSOR_DISTANCE])
             f = follow[i]
             x, y = 1.0, 0.0  # straight ahead: an outward or homeward robot that tracks nothing, no prey in view
             if choice == SEARCH:
                 x, y = ck._search_walk(obs, i, turn_steps, turn_sign, starts, signs, front_ir, c[ck.OBSTACLE_IR])
-            elif (choice == OUTWARD or choice == HOMEWARD) and tracked:  # the homeward explorer's orbit alone
+            elif (choice == OUTWARD or choice == HOMEWARD) and tracked and along:
+                came_from = ck._previous_led(f) if choice == OUTWARD else ck._next_led(f)
+                x, y = ck._pass_along(obs, i, ir_count, k, f, came_from, circle_sign[i], c[ck.ORBIT_RADIUS],
+                                      c[ck.SUCCESSOR_DISTANCE])
+            elif (choice == OUTWARD or choice == HOMEWARD) and tracked:
                 x, y = ck._circle(obs, i, ir_count, k, f, circle_sign[i], c[ck.ORBIT_RADIUS])
             elif choice == HOLD:
                 x, y = ck._hold_chain(obs, i, ir_count, k, f, c) if tracked else (0.0, 0.0)

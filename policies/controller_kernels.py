@@ -268,11 +268,19 @@ def _circle(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, sign: float,
 @_jit
 def _explore(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, homeward: bool, sign: float,
              orbit_radius: float, link: float) -> tuple[float, float]:
-    """Outward: towards a prey in view, else round the followed member to its far side from the neighbour it came
-    from (`ChainController._explore`); homeward the same with the neighbours' roles swapped."""
+    """Outward: towards a prey in view, else `_pass_along` the followed member from the neighbour before it
+    (`ChainController._explore`); homeward: past it from the neighbour after it."""
     if not homeward and _sees(obs, i, ir_count, k, RED):
         return 1.0 * _nearest(obs, i, ir_count, k, RED, 0), 1.0 * _nearest(obs, i, ir_count, k, RED, 1)
     came_from = _next_led(f) if homeward else _previous_led(f)
+    return _pass_along(obs, i, ir_count, k, f, came_from, sign, orbit_radius, link)
+
+
+@_jit
+def _pass_along(obs: np.ndarray, i: int, ir_count: int, k: int, f: int, came_from: int, sign: float,
+                orbit_radius: float, link: float) -> tuple[float, float]:
+    """`schemas.pass_along`: round the nearest blob of colour f to its far side from the neighbour of colour
+    `came_from` (within `link` of it), else orbit it the robot's own way (`sign`)."""
     dx = _nearest(obs, i, ir_count, k, f, 0)
     dy = _nearest(obs, i, ir_count, k, f, 1)
     d_f = _distance_to(obs, i, ir_count, k, f)

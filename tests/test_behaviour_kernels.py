@@ -15,18 +15,19 @@ from policies.behaviour_wrapper import BehaviourExecutor, Primitive
 MEMORY = ("follow", "previous", "turn_steps", "turn_sign")
 
 
+@pytest.mark.parametrize("explore", ["orbit", "along"])
 @pytest.mark.parametrize("fields, seed", [(dict(n_robots=10, prey_distance=0.6), 1),
                                           (dict(n_robots=8, prey_distance=None, ir_count=8, blobs_per_colour=2), 2)])
-def test_the_compiled_primitives_act_as_the_numpy_executor(fields, seed):
+def test_the_compiled_primitives_act_as_the_numpy_executor(fields, seed, explore):
     env = chainenv.parallel_env(**fields)
     observations, _ = env.reset(seed=seed)
     n = env.config.n_robots
-    reference = BehaviourExecutor(env.layout)
+    reference = BehaviourExecutor(env.layout, explore=explore)
     reference.reset(n, seed)
     memory = {"follow": np.zeros(n, dtype=np.int64), "previous": np.full(n, -1, dtype=np.int64),
               "turn_steps": np.zeros(n, dtype=np.int64), "turn_sign": np.ones(n)}
     circle_sign = reference.circle_sign.copy()
-    constants = behaviour_kernels.executor_constants()
+    constants = behaviour_kernels.executor_constants(explore=explore)
     actions = np.zeros((n, 6), dtype=np.float32)
     choice_rng = np.random.default_rng(seed)
     seen = {"lit": 0, "orbit": 0, "turn": 0}

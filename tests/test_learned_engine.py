@@ -204,16 +204,23 @@ def test_the_engine_runs_the_reference_without_torch_and_names_the_extra_a_learn
     assert int(steps) == 100 and "train" in message and "torch" in message
 
 
-def test_a_model_made_for_the_controllers_along_motion_is_refused(tmp_path):
-    """The compiled primitives pass members by the orbit only; a card asking for 'along' must use the env."""
+def test_a_model_made_for_the_controllers_along_motion_runs_with_it(tmp_path):
+    """The card's explore motion reaches the compiled primitives: the same network with 'orbit' and with 'along'
+    drives the same trials differently, each the same alone as in a batch."""
     from policies.learned import ModelCard
     from training.imitation import make_model
 
     layout = chainenv.parallel_env(n_robots=10, prey_distance=1.2).layout
-    card = ModelCard.for_layout(layout, "behaviours", previous_primitive=True, schema_params="controller",
-                                explore="along")
-    path = tmp_path / "along.zip"
-    make_model(card, net_arch=(8,)).save(path)
-    learned = PolicySpec(LEARNED_POLICY, {"path": str(path), "digest": file_digest(path)[:19]})
-    with pytest.raises(ValueError, match="'orbit' explore motion only"):
-        run_compiled([EngineTrial(Setup(10, 1.2), 0, learned=learned, time_limit=12.0)])
+    results = {}
+    for explore in ("orbit", "along"):
+        card = ModelCard.for_layout(layout, "behaviours", previous_primitive=True, schema_params="controller",
+                                    explore=explore)
+        path = tmp_path / f"{explore}.zip"
+        make_model(card, net_arch=(8,)).save(path)
+        learned = PolicySpec(LEARNED_POLICY, {"path": str(path), "digest": file_digest(path)[:19],
+                                              "deterministic": 0})
+        trials = [EngineTrial(Setup(10, 1.2), seed, learned=learned, time_limit=300.0,
+                              sample_times=(100.0, 200.0, 300.0)) for seed in range(3)]
+        results[explore] = [comparable(r) for r in run_compiled(trials)]
+        assert [comparable(run_compiled([t])[0]) for t in trials] == results[explore]
+    assert results["orbit"] != results["along"]
