@@ -49,8 +49,21 @@ fresh)
         --setups 10x1.8 10x2.4 --seeds 10-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
         --db "$out/compiled_seeds10-49/compare.db" --out "$out/compiled_seeds10-49"
     ;;
+along)
+    # session 5: a clone of today's controller (explore 'along'), trained at commit 6c70450, against the controller on
+    # the compiled engine, sampled and with the floor 0.002, seeds 0-49
+    along=models/clone_along_behaviours_10x1.8.zip
+    .venv/bin/python -m training.imitation --out runs/clone_along_10x1.8 --memory previous
+    cp runs/clone_along_10x1.8/model.zip "$along"
+    mkdir -p "$out/along"
+    cp runs/clone_along_10x1.8/imitation.json "$out/along/clone_along_training.json"
+    learned="policies.learned.from_file:path=$along,digest=sha256-$(sha256sum "$along" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies reference "$learned" "$learned,min_probability=0.002" \
+        --setups 10x1.8 10x2.4 --seeds 0-49 --time-limit 10000 --engine compiled --workers 2 --no-progress \
+        --db "$out/along/compare.db" --out "$out/along"
+    ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh" >&2
+    echo "usage: $0 train|compare|floor|fresh|along" >&2
     exit 2
     ;;
 esac
