@@ -2,11 +2,13 @@
 # Issue 11, step 6, with the controller whose explorer moves along the chain: race the 121 pairs of Fig. 5 in each
 # of the 18 setups (F-Race per setup), compiled engine, validation seeds 1000-1099 (never used for calibration).
 # The setups the paper's claims single out go first: (10, 1.8) and (10, 2.4), then the rest of D >= 1.8, then D <= 1.2.
-# Resumable: rerun the same command with the same code. The trials are keyed by the code digest of commit RACE_COMMIT
-# below: run from a worktree of it, e.g.
-#   git worktree add --detach /tmp/race $RACE_COMMIT && cd /tmp/race && ROOT=/path/to/checkout bash \
+# Resumable: rerun the same command with the same code. The stored trials were made by commit 0cc4d3e (code digest
+# cb37a7fb5870; later commits refactored the kernels without changing a result, but change the digest): run from a
+# worktree of it, e.g.
+#   git worktree add --detach /tmp/race 0cc4d3e && cd /tmp/race && ROOT=/path/to/checkout WORKERS=2 bash \
 #       $ROOT/results/run_fig5_race_along.sh
-# Then confirm the top 3 of each setup on seeds 2000-2099.
+# Session 5 ran it with WORKERS=2 and stopped it during 15x1.8. Then confirm the top 3 of each finished setup on
+# seeds 2000-2099: results/run_fig5_confirm_along.sh.
 set -euo pipefail
 ROOT=${ROOT:-$(cd "$(dirname "$0")/.." && pwd)}
 PY=${PY:-$ROOT/.venv/bin/python}
