@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 11, step 6: confirm the race's top 3 pairs (results/fig5_race_along/race.md) on 100 fresh seeds, 2000-2099,
-# 10,000 s, compiled engine, for the setups whose race has finished: (10, 1.8) and (10, 2.4) in session 5.
+# 10,000 s, compiled engine, for the setups whose race has finished: (10, 1.8), (10, 2.4) and (15, 1.8) in session 5.
 # Made by commit 0cc4d3e, as the race (run from a worktree of it; see results/run_fig5_race_along.sh).
 set -euo pipefail
 ROOT=${ROOT:-$(cd "$(dirname "$0")/.." && pwd)}
@@ -11,4 +11,6 @@ PYTHONPATH=$PWD "$PY" -m evaluation sweep --setups 10x1.8 $S --policies $R=0.062
     $R=0.015625,p_chain_to_explore=0.0078125 $R=0.03125,p_chain_to_explore=0.0078125
 PYTHONPATH=$PWD "$PY" -m evaluation sweep --setups 10x2.4 $S --policies $R=0.015625,p_chain_to_explore=0.00390625 \
     $R=0.03125,p_chain_to_explore=0.0078125 $R=0.0078125,p_chain_to_explore=0.00390625
+PYTHONPATH=$PWD "$PY" -m evaluation sweep --setups 15x1.8 $S --policies $R=0.25,p_chain_to_explore=0.015625 \
+    $R=0.25,p_chain_to_explore=0.0078125 $R=0.0625,p_chain_to_explore=0.0078125
 PYTHONPATH=$PWD "$PY" -m evaluation report "$ROOT/results/fig5_race_along/confirm.db" --out "$ROOT/results/fig5_race_along/confirm_report"
