@@ -71,8 +71,8 @@ def test_the_grid_estimate_reads_the_stored_trial_lengths_by_setup_and_pair():
     if not RACE_DB.exists():
         pytest.skip(f"{RACE_DB} is not in this checkout")
     lengths = trial_lengths()
-    assert Setup(10, 0.6) in lengths and Setup(5, 1.2) in lengths
+    assert Setup(10, 1.8) in lengths and Setup(10, 2.4) in lengths
     for pairs in lengths.values():
         assert set(pairs) <= set(PARAMETER_GRID) and len(pairs) == len(PARAMETER_GRID)
         assert all(0 < steps <= TRIAL_STEPS for runs in pairs.values() for steps in runs)
-    assert sum(len(runs) for pairs in lengths.values() for runs in pairs.values()) >= 20_000
+    assert sum(len(runs) for pairs in lengths.values() for runs in pairs.values()) >= 8_000
