@@ -26,7 +26,7 @@ from chainenv.batch import stream_state
 from chainenv.batch_env import RUNNING, BatchEnv
 from policies import controller_kernels as ck
 from policies import schemas
-from policies.behaviour_wrapper import EXECUTOR_SEED_STREAM, EXPLORE_MOTIONS, PRIMITIVE_PARAMS, Primitive
+from policies.behaviour_wrapper import EXECUTOR_SEED_STREAM, PRIMITIVE_PARAMS, Primitive, check_explore
 from policies.controller import ChainController
 from policies.params import ControllerParams
 
@@ -49,8 +49,7 @@ def executor_constants(params: ControllerParams = PRIMITIVE_PARAMS, explore: str
     """The controller kernels' constants (`controller_kernels.CONSTANT_NAMES`) with the primitives' distances and
     gains (`PRIMITIVE_PARAMS`, or a model card's `policies.learned.SCHEMA_PARAMS`), then the explore motion
     (`behaviour_wrapper.EXPLORE_MOTIONS`) at `EXPLORE_ALONG`; the transition probabilities in it are unused."""
-    if explore not in EXPLORE_MOTIONS:
-        raise ValueError(f"explore {explore!r} is not one of {EXPLORE_MOTIONS}")
+    check_explore(explore)
     constants = ChainController(**dataclasses.asdict(params))._kernel_constants
     return np.append(constants, 1.0 if explore == "along" else 0.0)
 

@@ -33,6 +33,12 @@ blob of the next colour (the controller's explore until issue 11; the shipped mo
 neighbour the robot came from, on only to a neighbour of that member)."""
 
 
+def check_explore(explore: str) -> None:
+    """Refuse, naming it, an explore motion that is not one of `EXPLORE_MOTIONS`."""
+    if explore not in EXPLORE_MOTIONS:
+        raise ValueError(f"explore {explore!r} is not one of {EXPLORE_MOTIONS}")
+
+
 class Primitive(IntEnum):
     """The behaviour-level action of one robot."""
 
@@ -52,8 +58,7 @@ class BehaviourExecutor:
 
     def __init__(self, layout: ObservationLayout, params: ControllerParams = PRIMITIVE_PARAMS,
                  explore: str = "orbit") -> None:
-        if explore not in EXPLORE_MOTIONS:
-            raise ValueError(f"explore {explore!r} is not one of {EXPLORE_MOTIONS}")
+        check_explore(explore)
         self.layout = layout
         self.params = params
         self.explore = explore
@@ -79,7 +84,8 @@ class BehaviourExecutor:
             raise ValueError(f"expected {len(self.follow)} primitives in 0..{len(Primitive) - 1}, got {choices}")
         p = Perception.from_observations(obs, self.layout)
         tracked = self._update_follow(p, choices)
-        outward, homeward = self._pass(p, previous_led(self.follow)), self._pass(p, next_led(self.follow))
+        outward = self._pass(p, previous_led(self.follow))
+        homeward = self._pass(p, next_led(self.follow)) if self.explore == "along" else outward  # one orbit serves
         straight = schemas.go_straight(p.n)
         motions = {
             Primitive.SEARCH: lambda: schemas.search_walk(p, choices == Primitive.SEARCH, self._front_ir,
