@@ -282,7 +282,8 @@ class _BatchRunner(SlotRunner):
         self.ctrl = (np.zeros((size, n), dtype=np.int64), np.zeros((size, n), dtype=np.int64),
                      np.zeros((size, n), dtype=np.bool_), np.zeros((size, n)), np.zeros((size, n), dtype=np.int64),
                      np.zeros((size, n)), np.zeros((size, len(CONSTANT_NAMES))),
-                     np.zeros((size, 4), dtype=np.uint64), layout.front_ir, layout.ir_directions)
+                     np.zeros((size, 4), dtype=np.uint64), layout.front_ir, layout.ir_directions,
+                     np.zeros((size, n), dtype=np.int64))
         self.work = (np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n),
                      np.zeros((n, 6), dtype=np.float32), np.zeros((n, 2)))
 

@@ -122,6 +122,7 @@ def _build(digest: int) -> None:
             behaviour[i] = SEARCH
             follow[i] = 0
             homeward[i] = False
+            ctrl[10][b][i] = 0
             circle_sign[i] = -1.0 if bk.uniform(rng) < 0.5 else 1.0
             turn_steps[i] = 0
             turn_sign[i] = 1.0
@@ -161,7 +162,8 @@ def _build(digest: int) -> None:
         _ = digest
         ir_count = ctrl[9].shape[0]
         k = (o.shape[1] - ir_count - N_LEDS) // (N_COLOURS * BLOB_FIELDS)
-        return ck.transition(o, ir_count, k, ctrl[0][b], ctrl[1][b], ctrl[2][b], join, leave, ctrl[6][b])
+        return ck.transition(o, ir_count, k, ctrl[0][b], ctrl[1][b], ctrl[2][b], ctrl[10][b], join, leave,
+                             ctrl[6][b])
 
     @_inline
     def controller_act(o: np.ndarray, b: int, ctrl: tuple, starts: np.ndarray, signs: np.ndarray,

@@ -83,6 +83,7 @@ class ChainController:
         self.behaviour = np.full(n, SEARCH, dtype=np.int64)  # (n,)
         self.follow = np.zeros(n, dtype=np.int64)  # (n,) LED followed (explore) or of the previous neighbour
         self.homeward = np.zeros(n, dtype=bool)  # (n,) explorer that left a chain, going back to the nest
+        self.look = np.zeros(n, dtype=np.int64)  # (n,) steps one back at the nest still looks round for a chain
         self.circle_sign = self._rng.choice([-1.0, 1.0], size=n)  # (n,) way an explorer passes round members
         self.turn_steps = np.zeros(n, dtype=np.int64)  # (n,) control steps of on-the-spot turning left
         self.turn_sign = np.ones(n)  # (n,)
@@ -112,7 +113,7 @@ class ChainController:
         join_draw = self._rng.random(n)
         leave_draw = self._rng.random(n)
         any_search = controller_kernels.transition(obs, ir_count, k, self.behaviour, self.follow, self.homeward,
-                                                   join_draw, leave_draw, constants)
+                                                   self.look, join_draw, leave_draw, constants)
         starts, signs = schemas.search_turn_draws(self._rng, n) if any_search else (_NO_TURN_STARTS, _NO_TURN_SIGNS)
         actions = np.empty((n, ACTION_LAYOUT.size), dtype=np.float32)
         controller_kernels.act(obs, ir_count, k, self.behaviour, self.follow, self.homeward, self.circle_sign,
@@ -131,7 +132,8 @@ class ChainController:
                   "obstacle_ir": schemas.OBSTACLE_IR, "successor_distance": schemas.SUCCESSOR_DISTANCE,
                   "tail_prey_pull": m.tail_prey_pull, "max_turn": schemas.MAX_TURN,
                   "turn_saturation": schemas.TURN_SATURATION, "orbit_radius": m.orbit_radius,
-                  "finished_reach": m.finished_reach, "prey_join_distance": m.prey_join_distance}
+                  "finished_reach": m.finished_reach, "prey_join_distance": m.prey_join_distance,
+                  "nest_look_steps": m.nest_look_steps}
         return np.array([values[name] for name in controller_kernels.CONSTANT_NAMES], dtype=np.float64)
 
     def _stack(self, observations: dict[str, np.ndarray]) -> np.ndarray:
@@ -176,6 +178,7 @@ class ChainController:
         self._become(start, EXPLORE)
         self.follow[start] = p.nearest_chain_led[start]
         self.homeward[start] = False
+        self.look[start] = 0
 
     def _explore_transitions(self, p: Perception, explore: np.ndarray, join_draw: np.ndarray) -> None:
         lost = explore & ~p.sees_chain
@@ -197,9 +200,15 @@ class ChainController:
         reached = p.distance_to(self.follow) < REACHED  # passing the followed member: go on to the next
         advance = outward & (reached | ~p.sees(self.follow)) & p.linked(self.follow, ahead, schemas.SUCCESSOR_DISTANCE)
         self.follow[advance] = ahead[advance]
-        # the tail is reached when the followed member is the only chain member in view (paper 4)
+        self.look[advance] = 0
+        # the tail is reached when the followed member is the only chain member in view (paper 4); one back at the
+        # nest from a chain it left first passes round the nest for `nest_look_steps` ("it moves back to the nest
+        # from where it can then start to follow a different chain"; "If there is no chain, it will ... start a
+        # new chain itself", paper 4)
         at_tail = outward & ~advance & p.sees(self.follow) & (p.chain_count == 1)
-        self._become(at_tail & (join_draw < self.p_explore_to_chain), CHAIN)
+        looking = at_tail & (self.look > 0)
+        self.look[looking] -= 1
+        self._become(at_tail & ~looking & (join_draw < self.p_explore_to_chain), CHAIN)
         homeward = explore & self.homeward
         behind = previous_led(self.follow)
         back = homeward & (reached | ~p.sees(self.follow)) & p.linked(self.follow, behind, schemas.SUCCESSOR_DISTANCE)
@@ -207,6 +216,7 @@ class ChainController:
         at_nest = (homeward & ~back & (self.follow == Led.BLUE) & (p.distance_to(self.follow) < NEST_ARRIVAL)
                    & ~p.seen[:, Led.YELLOW])
         self.homeward[at_nest] = False
+        self.look[at_nest] = int(self.model.nest_look_steps)
 
     def _chain_transitions(self, p: Perception, chain: np.ndarray, finished: np.ndarray,
                            leave_draw: np.ndarray) -> None:

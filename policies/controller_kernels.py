@@ -39,13 +39,14 @@ if (_layout.CAMERA_COLOURS != ("red", "blue", "green", "yellow") or _layout.BLOB
 CONSTANT_NAMES = ("p_explore_to_chain", "p_chain_to_explore", "prey_finish_distance", "finished_hold", "reached",
                   "nest_arrival", "cos_folded", "chain_spacing", "spacing_deadband", "cos_align_below",
                   "avoid_gain", "align_gain", "stop_below", "obstacle_ir", "successor_distance", "tail_prey_pull",
-                  "max_turn", "turn_saturation", "orbit_radius", "finished_reach", "prey_join_distance")
-if len(CONSTANT_NAMES) != 21:
+                  "max_turn", "turn_saturation", "orbit_radius", "finished_reach", "prey_join_distance",
+                  "nest_look_steps")
+if len(CONSTANT_NAMES) != 22:
     raise ImportError("CONSTANT_NAMES and the positions below must list the same constants")
 # positions in the constants array, in CONSTANT_NAMES order
 (P_JOIN, P_LEAVE, PREY_FINISH, FINISHED_HOLD, REACHED, NEST_ARRIVAL, COS_FOLDED, CHAIN_SPACING,
  SPACING_DEADBAND, COS_ALIGN_BELOW, AVOID_GAIN, ALIGN_GAIN, STOP_BELOW, OBSTACLE_IR, SUCCESSOR_DISTANCE,
- TAIL_PREY_PULL, MAX_TURN, TURN_SATURATION, ORBIT_RADIUS, FINISHED_REACH, PREY_JOIN) = range(21)
+ TAIL_PREY_PULL, MAX_TURN, TURN_SATURATION, ORBIT_RADIUS, FINISHED_REACH, PREY_JOIN, NEST_LOOK) = range(22)
 
 
 @_jit
@@ -79,9 +80,10 @@ def _distance_to(obs: np.ndarray, i: int, ir_count: int, k: int, colour: int) ->
 
 @_jit
 def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
-               homeward: np.ndarray, join_draw: np.ndarray, leave_draw: np.ndarray, c: np.ndarray) -> bool:
-    """Fig. 4's transitions of every robot (`ChainController.transition`), in place on behaviour, follow and
-    homeward. Returns whether any robot now searches (the reference then draws the search walk's numbers)."""
+               homeward: np.ndarray, look: np.ndarray, join_draw: np.ndarray, leave_draw: np.ndarray,
+               c: np.ndarray) -> bool:
+    """Fig. 4's transitions of every robot (`ChainController.transition`), in place on behaviour, follow, homeward
+    and look. Returns whether any robot now searches (the reference then draws the search walk's numbers)."""
     p_join, p_leave, prey_finish, reached_below = c[P_JOIN], c[P_LEAVE], c[PREY_FINISH], c[REACHED]
     nest_arrival, cos_folded, prey_join = c[NEST_ARRIVAL], c[COS_FOLDED], c[PREY_JOIN]
     successor_distance = c[SUCCESSOR_DISTANCE]
@@ -95,12 +97,14 @@ def transition(obs: np.ndarray, ir_count: int, k: int, behaviour: np.ndarray, fo
                 behaviour[i] = EXPLORE
                 follow[i] = nearest_chain
                 homeward[i] = False
+                look[i] = 0
         elif was == EXPLORE:
             if not sees_chain:
                 behaviour[i] = SEARCH
             else:
-                _explore_transition(obs, i, ir_count, k, behaviour, follow, homeward, nearest_chain, join_draw[i],
-                                    p_join, prey_finish, reached_below, nest_arrival, prey_join, successor_distance)
+                _explore_transition(obs, i, ir_count, k, behaviour, follow, homeward, look, nearest_chain,
+                                    join_draw[i], p_join, prey_finish, reached_below, nest_arrival, prey_join,
+                                    successor_distance, int(c[NEST_LOOK]))
         else:  # CHAIN or FINISHED
             f = follow[i]
             if not _sees(obs, i, ir_count, k, f):
@@ -136,9 +140,9 @@ def nearest_chain_led(obs: np.ndarray, i: int, ir_count: int, k: int) -> int:
 
 @_jit
 def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviour: np.ndarray, follow: np.ndarray,
-                        homeward: np.ndarray, nearest_chain: int, join_draw: float, p_join: float,
-                        prey_finish: float, reached_below: float, nest_arrival: float, prey_join: float,
-                        successor_distance: float) -> None:
+                        homeward: np.ndarray, look: np.ndarray, nearest_chain: int, join_draw: float,
+                        p_join: float, prey_finish: float, reached_below: float, nest_arrival: float,
+                        prey_join: float, successor_distance: float, nest_look: int) -> None:
     """One explorer that sees a chain colour: finish, join at the prey, go on along the chain, join at the tail,
     or arrive at the nest (`ChainController._explore_transitions`)."""
     if _sees(obs, i, ir_count, k, RED):
@@ -157,8 +161,12 @@ def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviou
         ahead = _next_led(f)
         if (reached or not sees_followed) and _linked(obs, i, ir_count, k, f, ahead, successor_distance):
             follow[i] = ahead
-        elif sees_followed and _chain_count(obs, i, ir_count, k) == 1 and join_draw < p_join:
-            behaviour[i] = CHAIN
+            look[i] = 0
+        elif sees_followed and _chain_count(obs, i, ir_count, k) == 1:
+            if look[i] > 0:
+                look[i] -= 1
+            elif join_draw < p_join:
+                behaviour[i] = CHAIN
     else:
         behind = _previous_led(f)
         if (reached or not sees_followed) and _linked(obs, i, ir_count, k, f, behind, successor_distance):
@@ -166,6 +174,7 @@ def _explore_transition(obs: np.ndarray, i: int, ir_count: int, k: int, behaviou
         elif (f == BLUE and _distance_to(obs, i, ir_count, k, f) < nest_arrival
               and not _sees(obs, i, ir_count, k, YELLOW)):
             homeward[i] = False
+            look[i] = nest_look
 
 
 @_jit

@@ -17,9 +17,9 @@ from chainenv.layout import BLOB_FIELDS, CAMERA_COLOURS, ObservationLayout
 from policies import ChainController, controller, schemas
 from policies.params import DEFAULT_PARAMS as D
 
-MEMORY = ("behaviour", "follow", "homeward", "circle_sign", "turn_steps", "turn_sign")
+MEMORY = ("behaviour", "follow", "homeward", "look", "circle_sign", "turn_steps", "turn_sign")
 OTHER_PARAMS = dict(chain_spacing=0.27, spacing_deadband=0.02, orbit_radius=0.22, align_gain=0.9, tail_prey_pull=0.2,
-                    finished_reach=0.375, prey_join_distance=0.375)
+                    finished_reach=0.375, prey_join_distance=0.375, nest_look_steps=40)
 """A second set of the unpublished distances and gains: the kernels must follow the reference for any set."""
 THRESHOLDS = (controller.PREY_FINISH_DISTANCE, controller.FINISHED_HOLD, controller.REACHED,
               controller.NEST_ARRIVAL, D.chain_spacing, D.chain_spacing - D.spacing_deadband, D.finished_reach,
@@ -54,6 +54,7 @@ def assert_same_step(reference: ChainController, fast: ChainController, observat
     (dict(n_robots=5, prey_distance=None), 3, 1500, None),
     (dict(n_robots=8, prey_distance=1.2, ir_count=8, blobs_per_colour=2), 4, 1500, None),
     (dict(n_robots=10, prey_distance=0.6), 5, 2500, OTHER_PARAMS),
+    (dict(n_robots=10, prey_distance=1.8), 6, 2500, dict(nest_look_steps=80)),
 ])
 def test_episodes_driven_side_by_side_are_identical(fields, seed, steps, params):
     env = chainenv.parallel_env(**fields)
@@ -104,7 +105,7 @@ def test_one_step_from_random_memory_is_identical(stack, seed, p, params):
     reference, fast = pair(layout, agents, seed, p, params)
     rng = np.random.default_rng(seed)
     memory = {"behaviour": rng.integers(0, 4, n), "follow": rng.integers(0, 4, n),
-              "homeward": rng.random(n) < 0.5, "circle_sign": rng.choice([-1.0, 1.0], n),
+              "homeward": rng.random(n) < 0.5, "look": rng.integers(0, 3, n), "circle_sign": rng.choice([-1.0, 1.0], n),
               "turn_steps": rng.integers(0, 3, n), "turn_sign": rng.choice([-1.0, 1.0], n)}
     for c in (reference, fast):
         for name, value in memory.items():

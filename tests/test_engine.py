@@ -17,7 +17,8 @@ from evaluation.measures import TolerantHold
 from evaluation.setups import Setup
 from policies import ChainController, schemas
 
-MEMORY = ("behaviour", "follow", "homeward", "circle_sign", "turn_steps", "turn_sign")
+MEMORY = {"behaviour": 0, "follow": 1, "homeward": 2, "circle_sign": 3, "turn_steps": 4, "turn_sign": 5, "look": 10}
+"""The controller's memory arrays and their places in the engine's `ctrl` tuple."""
 
 
 def comparable(result):
@@ -25,23 +26,24 @@ def comparable(result):
     return dataclasses.replace(result, wall_time=0.0)
 
 
-@pytest.mark.parametrize("fields, seed, p", [(dict(n_robots=10, prey_distance=0.6), 0, (0.5, 0.01)),
-                                             (dict(n_robots=20, prey_distance=1.2), 1, (0.125, 0.004)),
-                                             (dict(n_robots=8, prey_distance=None, ir_count=8,
-                                                   blobs_per_colour=2), 2, (1.0, 0.5))])
-def test_the_engines_controller_step_is_chaincontrollers(fields, seed, p):
+@pytest.mark.parametrize("fields, seed, p, params", [
+    (dict(n_robots=10, prey_distance=0.6), 0, (0.5, 0.01), ()),
+    (dict(n_robots=20, prey_distance=1.2), 1, (0.125, 0.004), ()),
+    (dict(n_robots=10, prey_distance=1.2), 3, (0.5, 0.01), (("nest_look_steps", 40.0),)),
+    (dict(n_robots=8, prey_distance=None, ir_count=8, blobs_per_colour=2), 2, (1.0, 0.5), ())])
+def test_the_engines_controller_step_is_chaincontrollers(fields, seed, p, params):
     """Given the same observations and draws, the engine's controller step (its constants, memory layout, kernel
     calls and action split) gives ChainController's actions, memory, wheels and LEDs at every step of an episode."""
     env = chainenv.parallel_env(**fields)
     observations, _ = env.reset(seed=seed)
     n = env.config.n_robots
-    reference = ChainController(*p, layout=env.layout)
+    reference = ChainController(*p, layout=env.layout, **dict(params))
     reference.reset(env.possible_agents, seed)
     draws = np.random.default_rng(seed)  # the reference's stream, replayed
     runner = _BatchRunner(env.config.replace(prey_distance=None), 2, 1)
     ctrl = runner.ctrl
     b = 1
-    ctrl[6][b] = runner._constants(*p)
+    ctrl[6][b] = runner._constants(*p, params)
     ctrl[3][b] = draws.choice([-1.0, 1.0], size=n)  # ChainController.reset's circle signs
     ctrl[5][b] = 1.0
     actions = np.zeros((n, 6), dtype=np.float32)
@@ -56,7 +58,7 @@ def test_the_engines_controller_step_is_chaincontrollers(fields, seed, p):
             starts, signs = schemas.search_turn_draws(draws, n)
         ek.controller_act(obs, b, ctrl, starts, signs, actions, wheels, leds)
         np.testing.assert_array_equal(actions, np.stack([expected[a] for a in env.possible_agents]))
-        for index, name in enumerate(MEMORY):
+        for name, index in MEMORY.items():
             np.testing.assert_array_equal(ctrl[index][b], getattr(reference, name), err_msg=name)
         env_wheels, env_leds = np.zeros((n, 2)), np.zeros(n, dtype=np.int64)
         kernels.split_actions(actions.astype(np.float64), env_wheels, env_leds)
