@@ -40,9 +40,9 @@ class ControllerParams:
     finished_reach: float = _param(0.30, (0.30, 0.45), "a finished robot closes in on the prey only while its "
                                    "previous neighbour is measured within this (0.375 = the camera's first coarse "
                                    "bin, 0.30-0.45 m)")
-    nest_look_steps: float = _param(0.0, (0.0, 160.0), "control steps an explorer back at the nest from a chain "
+    nest_look_steps: float = _param(160.0, (0.0, 160.0), "control steps an explorer back at the nest from a chain "
                                     "it left passes round the nest looking for a chain before it may start one "
-                                    "(about 80 = one orbit at 0.30 m)")
+                                    "(calibrated, issue 11; 0 before)")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
