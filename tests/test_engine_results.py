@@ -3,7 +3,8 @@
 `tests/data/engine_results.json` is recorded by `python tests/test_engine_results.py --record`: each trial's outcome,
 completion and first path times, path, steps and samples. It was first recorded from the engine as it stood before
 the speed work of issue 12 (ENGINE_VERSION 1), which left every result the same, and recorded afresh for issue 11's
-explore change of the reference controller and the engine's tolerant path test. A speed change must leave them the
+explore change of the reference controller and the engine's tolerant path test, and for its nest look (session 6;
+with `nest_look_steps` 0 the trials gave the fixture before it, bit for bit). A speed change must leave them the
 same; a change that means to change results records afresh (and, if it changes the engine itself, bumps
 `evaluation.engine.ENGINE_VERSION`). The engine's arithmetic is libm's (atan2, cos, sin, log, hypot, through numba),
 so the fixture also stores those functions' bits on fixed arguments, and the test skips (saying why) on a machine
