@@ -196,13 +196,16 @@ def forget(memory: tuple, b: int) -> None:
 class BatchBehaviours:
     """Primitive choices (B, n) for a `BatchEnv`, each held for `decision_steps` control steps, in one call."""
 
-    def __init__(self, env: BatchEnv, decision_steps: int = 1) -> None:
+    def __init__(self, env: BatchEnv, decision_steps: int = 1, params: ControllerParams = PRIMITIVE_PARAMS,
+                 explore: str = "orbit") -> None:
+        """`params` and `explore` are the primitives' schema parameters and explore motion (`executor_constants`;
+        a model card's `schema_params` and `explore`)."""
         if isinstance(decision_steps, bool) or not isinstance(decision_steps, int) or decision_steps < 1:
             raise ValueError(f"decision_steps = {decision_steps!r} must be a positive int")
         self.env = env
         self.decision_steps = decision_steps
         self.memory = executor_memory(env.size, env.n_robots)
-        self.fixed = (env.layout.front_ir, env.layout.ir_directions, executor_constants())
+        self.fixed = (env.layout.front_ir, env.layout.ir_directions, executor_constants(params, explore))
         self.work = (*executor_work(env.n_robots), np.zeros((env.n_robots, 6)))
         self._seeded = np.zeros(env.size, dtype=bool)
 

@@ -30,20 +30,25 @@ from chainenv.config import ChainEnvConfig
 from chainenv.env import ChainEnv
 from policies.behaviour_kernels import BatchBehaviours
 from policies.behaviour_wrapper import BehaviourActions
-from policies.learned import ACTION_LEVELS
+from policies.learned import ACTION_LEVELS, SCHEMA_PARAMS
 from training.vec_env import slot_actions, slot_info, slot_seeds
 
 class EngineVecEnv(VecEnv):
     """One env per config (one N; D may differ) in the compiled engine, as envs x N SB3 slots."""
 
     def __init__(self, configs: Sequence[ChainEnvConfig], action_level: str = "wheels",
-                 decision_steps: int = 1) -> None:
+                 decision_steps: int = 1, schema_params: str = "primitives", explore: str = "orbit") -> None:
+        """`schema_params` (a key of `policies.learned.SCHEMA_PARAMS`) and `explore` set how the behaviours
+        level's primitives move, as a model card's fields of the same names."""
         if action_level not in ACTION_LEVELS:
             raise ValueError(f"action_level {action_level!r} is not one of {ACTION_LEVELS}")
         if action_level == "wheels" and decision_steps != 1:
             raise ValueError(f"decision_steps = {decision_steps!r} needs action_level 'behaviours' (wheels: 1)")
+        if schema_params not in SCHEMA_PARAMS:
+            raise ValueError(f"schema_params {schema_params!r} is not one of {tuple(SCHEMA_PARAMS)}")
         self.batch = BatchEnv(configs)
-        self.behaviours = BatchBehaviours(self.batch, decision_steps) if action_level == "behaviours" else None
+        self.behaviours = (BatchBehaviours(self.batch, decision_steps, SCHEMA_PARAMS[schema_params], explore)
+                           if action_level == "behaviours" else None)
         self.action_level = action_level
         self.decision_steps = decision_steps
         self.layout = self.batch.layout

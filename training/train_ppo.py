@@ -3,11 +3,16 @@
     python -m training.train_ppo --robots 3 --distance 0.6 --total-steps 2000 --out runs/tiny
     python -m training.train_ppo --robots 10 --distance 0.6 1.2 --action-level behaviours --total-steps 2000000
     python -m training.train_ppo --robots 10 --distance 0.6 --action-level behaviours --engine compiled
+    python -m training.train_ppo --resume models/clone_along_behaviours_10x1.8.zip --distance 1.8 \
+        --action-level behaviours --previous-primitive --schema-params controller --explore along \
+        --engine compiled --bc-coef 1 --bc-decay-steps 10000000 --critic-warmup-steps 2000000
 
 Writes OUT/model.zip (loadable with `policies.learned.LearnedPolicy.load`), OUT/train_config.json,
 OUT/checkpoints/, TensorBoard logs in OUT/tb/ (`charts/success_rate`, `charts/completion_time`,
 `charts/episodic_return`, SB3's `rollout/` and `train/`) and, with --eval-trials, OUT/eval.json. An OUT that holds a
 run is refused unless --resume (continue a model) or --overwrite (replace that run); Ctrl-C saves OUT/model.zip.
+A --resume run trains with this run's hyperparameters (--n-steps, --learning-rate, ...), not the saved model's.
+Fine-tuning a clone (--bc-coef, --bc-decay-steps, --critic-warmup-steps): `training.finetune`.
 """
 
 from __future__ import annotations
@@ -31,13 +36,14 @@ from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor
 import chainenv
 from evaluation.engine import ENGINES
 from policies.atomic import atomic_path, write_text_atomic
-from policies.behaviour_wrapper import BehaviourActions
+from policies.behaviour_wrapper import EXPLORE_MOTIONS, BehaviourActions
 from policies.config_options import SHORT_USAGE, HelpFormatter, add_set_option, overrides_from
-from policies.learned import ACTION_LEVELS, LearnedPolicy, ModelCard, attach_card
+from policies.learned import ACTION_LEVELS, SCHEMA_PARAMS, LearnedPolicy, ModelCard, attach_card
 from policies.protocol import steps_for
 from training.callbacks import ChartsCallback, StopOnInterrupt, TqdmCallback
 from training.engine_vec_env import EngineVecEnv
-from training.vec_env import ParallelVecEnv
+from training.finetune import FineTuneSchedule, RegularisedPPO, load_clone
+from training.vec_env import ParallelVecEnv, PreviousPrimitive
 
 EVAL_SEED_BASE = 1_000_000  # held-out evaluation seeds start here; training copies use seed .. seed + copies - 1
 
@@ -62,6 +68,14 @@ class TrainConfig:
                        "validated contact model, several times faster; docs/guide.md)", "env", choices=ENGINES)
     frame_stack: int = _arg("observations of the last K decisions stacked as the policy's input (SB3 "
                             "VecFrameStack); 1 = the current one only", 1)
+    previous_primitive: bool = _arg("behaviours: the input ends with a one-hot of the robot's previous primitive "
+                                    "(the controller's memory; the clones have it)", False)
+    schema_params: str = _arg("behaviours: the primitives' schema parameters, 'primitives' (the PPO models') or "
+                              "'controller' (the reference controller's, as its clones); not 'primitives' needs "
+                              "--engine compiled", "primitives", choices=tuple(SCHEMA_PARAMS))
+    explore: str = _arg("behaviours: how OUTWARD and HOMEWARD move, 'orbit' or 'along' (today's controller, as "
+                        "its clone clone_along_*); 'along' needs --engine compiled", "orbit",
+                        choices=EXPLORE_MOTIONS)
     reward: str = _arg("team reward scheme of the env", "sparse", choices=("sparse", "shaped"))
     total_steps: int = _arg("total timesteps: agent-decisions, one per robot and decision (a control step unless "
                             "--decision-steps > 1)", 1_000_000)
@@ -82,6 +96,14 @@ class TrainConfig:
     out: Path = _arg("output folder", Path("runs/ppo"))
     resume: Path | None = _arg("checkpoint zip to continue from (its step count counts towards total-steps); "
                                "OUT may then hold a run already", None)
+    bc_coef: float = _arg("fine-tuning: weight of the behaviour-cloning term KL(clone || policy) after each PPO "
+                          "update (training.finetune); 0 = plain PPO", 0.0)
+    bc_decay_steps: int = _arg("fine-tuning: the BC weight falls linearly to 0 over this many timesteps after the "
+                               "critic warm-up; 0 = it stays --bc-coef", 0)
+    bc_model: Path | None = _arg("fine-tuning: the clone the BC term pulls towards, frozen; default the --resume "
+                                 "model", None)
+    critic_warmup_steps: int = _arg("fine-tuning: the actor is frozen (only the critic learns) until the model has "
+                                    "this many timesteps; a clone's critic was never trained", 0)
     overwrite: bool = _arg("replace the run OUT holds (its model, checkpoints, logs); without it, or --resume, an "
                            "OUT that holds a run is refused", False)
     progress: bool = _arg("show a progress bar", True)
@@ -121,13 +143,16 @@ def env_factory(cfg: TrainConfig, distance: float) -> Callable[[], ParallelEnv]:
 
 def make_vec_env(cfg: TrainConfig, distance: float) -> VecEnv:
     """The training VecEnv at nest-prey distance `distance`: `cfg.copies` envs on `cfg.engine`, under VecMonitor
-    (and VecFrameStack with --frame-stack > 1)."""
+    (then PreviousPrimitive with --previous-primitive, VecFrameStack with --frame-stack > 1)."""
     if cfg.engine == "compiled":
         config = chainenv.make_config(**cfg.env_fields(distance))
-        base: VecEnv = EngineVecEnv([config] * cfg.copies, cfg.action_level, cfg.decision_steps)
+        base: VecEnv = EngineVecEnv([config] * cfg.copies, cfg.action_level, cfg.decision_steps, cfg.schema_params,
+                                    cfg.explore)
     else:
         base = ParallelVecEnv(env_factory(cfg, distance), cfg.copies)
-    venv = VecMonitor(base)
+    venv: VecEnv = VecMonitor(base)
+    if cfg.previous_primitive:
+        venv = PreviousPrimitive(venv)
     return VecFrameStack(venv, cfg.frame_stack) if cfg.frame_stack > 1 else venv
 
 
@@ -195,23 +220,37 @@ def _remove_run(out: Path) -> None:
             target.unlink()
 
 
-def make_model(cfg: TrainConfig, venv: VecEnv) -> PPO:
-    """A new PPO model carrying its card, or the --resume model after checking it fits this run (TrainError)."""
+def make_model(cfg: TrainConfig, venv: VecEnv) -> RegularisedPPO:
+    """A new PPO model carrying its card, or the --resume model after checking it fits this run (TrainError),
+    with this run's hyperparameters and fine-tuning schedule (`training.finetune`; plain PPO by default)."""
     card = ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], cfg.action_level, cfg.decision_steps,
-                                cfg.frame_stack)
+                                cfg.frame_stack, cfg.previous_primitive, cfg.schema_params, cfg.explore)
+    schedule = FineTuneSchedule(cfg.bc_coef, cfg.bc_decay_steps, cfg.critic_warmup_steps)
+    bc_model = cfg.bc_model or cfg.resume
+    clone = None
+    if cfg.bc_coef > 0 and bc_model is not None:  # loaded first: loading a model reseeds torch with its seed
+        _check_card(bc_model, card, "--bc-model" if cfg.bc_model else "--resume")
+        clone = load_clone(bc_model)
+    hyperparameters = dict(n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
+                           learning_rate=cfg.learning_rate, gamma=cfg.gamma, ent_coef=cfg.ent_coef, seed=cfg.seed,
+                           tensorboard_log=str(cfg.out / "tb"))
     if cfg.resume is not None:
-        try:
-            found = LearnedPolicy.load(cfg.resume).card  # readable, and carries a card that fits its spaces
-        except ValueError as error:
-            raise TrainError(f"--resume: {error}") from error
-        if found != card:
-            raise TrainError(f"--resume {cfg.resume}: made for {found}, this run is {card}")
-        return PPO.load(cfg.resume, env=venv, device="cpu", tensorboard_log=str(cfg.out / "tb"))
-    model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
-                learning_rate=cfg.learning_rate, gamma=cfg.gamma, ent_coef=cfg.ent_coef, seed=cfg.seed,
-                tensorboard_log=str(cfg.out / "tb"), device="cpu")
-    attach_card(model, card)
-    return model
+        _check_card(cfg.resume, card, "--resume")
+        model = RegularisedPPO.load(cfg.resume, env=venv, device="cpu", **hyperparameters)
+    else:
+        model = RegularisedPPO("MlpPolicy", venv, device="cpu", **hyperparameters)
+        attach_card(model, card)
+    return model.regularise(clone, schedule)
+
+
+def _check_card(path: Path, card: ModelCard, option: str) -> None:
+    """Refuse (TrainError) a model file that is unreadable or made for another run than `card`'s."""
+    try:
+        found = LearnedPolicy.load(path).card  # readable, and carries a card that fits its spaces
+    except ValueError as error:
+        raise TrainError(f"{option}: {error}") from error
+    if found != card:
+        raise TrainError(f"{option} {path}: made for {found}, this run is {card}")
 
 
 def evaluate(cfg: TrainConfig, path: Path) -> dict[str, Any]:
@@ -260,6 +299,8 @@ def parse_args(argv: list[str] | None = None) -> TrainConfig:
             parser.error(f"argument --{name.replace('_', '-')}: {values[name]} must be at least 1")
     if values["decision_steps"] != 1 and values["action_level"] != "behaviours":
         parser.error(f"argument --decision-steps: {values['decision_steps']} needs --action-level behaviours")
+    _check_behaviour_options(parser, values)
+    _check_fine_tuning(parser, values)
     try:
         for distance in values["distance"]:
             chainenv.make_config(**{**values["env_overrides"], "n_robots": values["robots"],
@@ -268,6 +309,40 @@ def parse_args(argv: list[str] | None = None) -> TrainConfig:
         parser.error(str(error))
     _check_run_folder(parser, values["out"], values["resume"], values["overwrite"])
     return TrainConfig(**values)
+
+
+def _check_behaviour_options(parser: argparse.ArgumentParser, values: dict[str, Any]) -> None:
+    """Refuse behaviours-level options on the wheels level, and primitives the env path does not run."""
+    if values["previous_primitive"] and values["action_level"] != "behaviours":
+        parser.error("argument --previous-primitive: needs --action-level behaviours")
+    if values["previous_primitive"] and values["frame_stack"] != 1:
+        parser.error("argument --previous-primitive: not with --frame-stack > 1 (a model reads its previous "
+                     "primitive once, after the stacked observations)")
+    for name, default in (("schema_params", "primitives"), ("explore", "orbit")):
+        if values[name] != default and (values["action_level"] != "behaviours" or values["engine"] != "compiled"):
+            parser.error(f"argument --{name.replace('_', '-')}: {values[name]!r} needs --action-level behaviours "
+                         "and --engine compiled (the env path's primitives are the PPO models')")
+
+
+def _check_fine_tuning(parser: argparse.ArgumentParser, values: dict[str, Any]) -> None:
+    """Refuse a negative or non-finite --bc-coef, negative step counts, and a BC term without a clone."""
+    if not 0.0 <= values["bc_coef"] < float("inf"):
+        parser.error(f"argument --bc-coef: {values['bc_coef']} must be a finite number >= 0")
+    for name in ("bc_decay_steps", "critic_warmup_steps"):
+        if values[name] < 0:
+            parser.error(f"argument --{name.replace('_', '-')}: {values[name]} must be >= 0")
+    if values["bc_coef"] > 0 and values["resume"] is None and values["bc_model"] is None:
+        parser.error(f"argument --bc-coef: {values['bc_coef']} needs a clone to pull towards (--resume CLONE or "
+                     "--bc-model CLONE)")
+    if values["bc_model"] is not None:
+        _check_model_file(parser, values["bc_model"], "--bc-model")
+
+
+def _check_model_file(parser: argparse.ArgumentParser, path: Path, option: str) -> None:
+    if not path.is_file():
+        parser.error(f"argument {option}: no model file {path}")
+    if not zipfile.is_zipfile(path):
+        parser.error(f"argument {option}: {path} is not a zip file (SB3 saves models as .zip)")
 
 
 def _check_run_folder(parser: argparse.ArgumentParser, out: Path, resume: Path | None, overwrite: bool) -> None:
@@ -282,10 +357,7 @@ def _check_run_folder(parser: argparse.ArgumentParser, out: Path, resume: Path |
         parser.error(f"argument --out: {out} already holds a run ({', '.join(held)}); pass --resume MODEL to "
                      "continue it, --overwrite to replace it, or another --out")
     if resume is not None:
-        if not resume.is_file():
-            parser.error(f"argument --resume: no model file {resume}")
-        if not zipfile.is_zipfile(resume):
-            parser.error(f"argument --resume: {resume} is not a zip file (SB3 saves models as .zip)")
+        _check_model_file(parser, resume, "--resume")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,9 +13,12 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium.spaces import Box, Discrete
 from pettingzoo import ParallelEnv
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn, tile_images
+
+from policies.learned import previous_one_hot
 
 
 class ParallelVecEnv(VecEnv):
@@ -136,6 +139,44 @@ class ParallelVecEnv(VecEnv):
         """Whether each slot's copy is, or wraps (through `.env`), an instance of `wrapper_class`."""
         return self._per_slot({j: _is_wrapped(self.copies[j], wrapper_class)
                                for j in self._copy_indices(indices)}, indices)
+
+
+class PreviousPrimitive(VecEnvWrapper):
+    """Each slot's observation followed by a one-hot of the primitive its robot chose last (zeros at its episode's
+    first decision): the input of a model whose card says `previous_primitive`, as `LearnedPolicy` builds it when
+    it acts and `training.imitation` when it clones. A terminal observation gets the episode's last choice.
+
+    The observation space is unbounded, Box(-inf, inf), as the clones' (`training.imitation`), so that PPO can
+    continue a clone (SB3 refuses a model whose observation space is not the env's)."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        if not isinstance(venv.action_space, Discrete):
+            raise ValueError(f"PreviousPrimitive needs behaviour-level (Discrete) actions, not {venv.action_space}")
+        size = venv.observation_space.shape[0] + int(venv.action_space.n)
+        super().__init__(venv, observation_space=Box(-np.inf, np.inf, (size,), dtype=np.float32))
+        self._previous = np.full(venv.num_envs, -1, dtype=np.int64)
+        self._chosen = self._previous.copy()
+
+    def reset(self) -> VecEnvObs:
+        self._previous[:] = -1
+        return self._with_previous(self.venv.reset())
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._chosen = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        observations, rewards, dones, infos = self.venv.step_wait()
+        last = previous_one_hot(self._chosen)
+        for i in np.flatnonzero(dones).tolist():
+            terminal = infos[i].get("terminal_observation")
+            if terminal is not None:
+                infos[i]["terminal_observation"] = np.concatenate([terminal, last[i]])
+        self._previous = np.where(dones, -1, self._chosen)
+        return self._with_previous(observations), rewards, dones, infos
+
+    def _with_previous(self, observations: np.ndarray) -> np.ndarray:
+        return np.concatenate([observations, previous_one_hot(self._previous)], axis=1).astype(np.float32)
 
 
 def slot_seeds(seed: int | None, num_envs: int, n_agents: int) -> list[int]:

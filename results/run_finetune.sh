@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Issue 13, second half: PPO fine-tuning of the clone of today's controller, with a decaying behaviour-cloning term
+# towards it and a critic warm-up (docs/learning.md, Fine-tuning).
+#   results/run_finetune.sh train 1.8     # fine-tune models/clone_along_behaviours_10x1.8.zip at (10, 1.8)
+#   results/run_finetune.sh compare 1.8   # controller vs clone vs fine-tuned, sampled, seeds 0-49, compiled engine
+#   results/run_finetune.sh curves        # the training curves of the runs made
+# (and the same with 2.4). One process, one torch thread. Training envs use seeds 3000-3015 (no evaluation or
+# cloning run uses them). Resumable: compare reuses the trials in the DB; an interrupted train saves its model
+# (continue with --resume runs/finetune_10xD/model.zip --out runs/finetune_10xD, the same options).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+python=${PYTHON:-.venv/bin/python}
+out=results/learning/finetune
+clone=models/clone_along_behaviours_10x1.8.zip
+distance=${2:-1.8}
+run=runs/finetune_10x$distance
+case "${1:-}" in
+train)
+    # 16,000,000 agent-decisions: the first 1,600,000 fit the critic only (the actor frozen), the BC weight then
+    # falls from 1 to 0 over 6,400,000; sparse team reward (10 at success, 0.01 per step with a path), gamma 0.999
+    # per control step (a decision is one control step, as the clone's)
+    mkdir -p "$out"
+    "$python" -m training.train_ppo --resume "$clone" --out "$run" --robots 10 --distance "$distance" \
+        --action-level behaviours --previous-primitive --schema-params controller --explore along \
+        --engine compiled --reward sparse --seed 3000 --copies 16 --episode-time 3000 \
+        --n-steps 512 --batch-size 4096 --n-epochs 4 --learning-rate 1e-4 --gamma 0.999 --ent-coef 0 \
+        --total-steps 16000000 --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
+        --checkpoint-every 1000000 --no-progress
+    cp "$run/train_config.json" "$out/train_config_10x$distance.json"
+    ;;
+compare)
+    # the paper's pair (the reference controller's default), the clone and the fine-tuned model sampling their
+    # primitives (deterministic=0), seeded by the trial's policy seed; 10,000 s trials, seeds 0-49
+    model=models/finetune_behaviours_10x$distance.zip
+    [[ -f "$model" ]] || cp "$run/model.zip" "$model"
+    spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=0"; }
+    "$python" -m evaluation compare --policies reference "$(spec "$clone")" "$(spec "$model")" \
+        --setups "10x$distance" --seeds 0-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
+        --db "$out/compare.db" --out "$out/10x$distance"
+    ;;
+curves)
+    "$python" -m training.curves runs/finetune_10x* --out "$out/curves"
+    ;;
+*)
+    echo "usage: $0 train|compare|curves [1.8|2.4]" >&2
+    exit 2
+    ;;
+esac
