@@ -39,7 +39,7 @@ compare)
         --db "$out/compare.db" --out "$out/10x$distance"
     ;;
 curves)
-    "$python" -m training.curves runs/finetune_10x* --out "$out/curves"
+    "$python" -m training.curves runs/finetune_10x* --fine-tuning --out "$out/curves"
     ;;
 *)
     echo "usage: $0 train|compare|curves [1.8|2.4]" >&2

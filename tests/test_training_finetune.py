@@ -17,7 +17,7 @@ from stable_baselines3 import PPO  # noqa: E402
 import chainenv  # noqa: E402
 from policies.behaviour_kernels import executor_constants  # noqa: E402
 from policies.learned import SCHEMA_PARAMS, LearnedPolicy, previous_one_hot  # noqa: E402
-from training import train_ppo  # noqa: E402
+from training import curves, train_ppo  # noqa: E402
 from training.engine_vec_env import EngineVecEnv  # noqa: E402
 from training.finetune import FineTuneSchedule, RegularisedPPO, kl_to_clone, load_clone  # noqa: E402
 from training.vec_env import PreviousPrimitive  # noqa: E402
@@ -173,8 +173,9 @@ def test_cli_fine_tunes_the_clone_and_the_model_loads_with_its_card_and_acts(tmp
     policy = LearnedPolicy.load(out / "model.zip", deterministic=False)
     assert policy.card == LearnedPolicy.load(CLONE).card
     assert policy.model.num_timesteps >= 1200 and not hasattr(policy.model, "clone")  # saved as plain PPO
-    events = list((out / "tb").glob("ppo_*/events.out.tfevents.*"))
-    assert events and b"train/kl_to_clone" in events[0].read_bytes()
+    assert curves.main([str(out), "--fine-tuning", "--out", str(tmp_path / "curves")]) == 0
+    rows = (tmp_path / "curves.csv").read_text().splitlines()
+    assert any(",train/kl_to_clone," in r for r in rows) and (tmp_path / "curves.png").is_file()
     env = chainenv.parallel_env(n_robots=3, prey_distance=0.6)
     observations, _ = env.reset(seed=5)
     policy.reset(env.agents, seed=5)
