@@ -37,6 +37,7 @@ compare)
     "$python" -m evaluation compare --policies reference "$(spec "$clone")" "$(spec "$model")" \
         --setups "10x$distance" --seeds 0-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
         --db "$out/compare.db" --out "$out/10x$distance"
+    PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$out/compare.db" --out "$out/paired.md"
     ;;
 curves)
     "$python" -m training.curves runs/finetune_10x* --fine-tuning --out "$out/curves"

@@ -1,0 +1,71 @@
+"""Paired comparisons of the policies in a `compare` DB, seed by seed (`evaluation.paired.compare_runs`): the exact
+McNemar test and a paired-bootstrap interval on success, the median per-seed completion-time ratio where both
+succeed with a sign-flip permutation p. Each policy is named by the model file in its spec and its options other
+than the path, digest and sampling (`min_probability=0.002`), or by its name ('reference').
+
+    python results/learning/finetune/paired.py results/learning/finetune/compare.db \
+        --out results/learning/finetune/paired.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+from evaluation.paired import compare_runs
+from evaluation.store import Store
+from policies.atomic import write_text_atomic
+
+FIELDS = ("seed", "success", "completion_time", "tolerant_success", "tolerant_completion_time")
+
+
+def records_by_policy(db: Path) -> dict[str, list[dict]]:
+    """The DB's finished trials as `compare_runs` records, per policy (named as the module docstring says)."""
+    with Store(db, read_only=True) as store:
+        rows = store.trials("status = 'ok'")
+    runs: dict[str, list[dict]] = defaultdict(list)
+    for row in rows:
+        params = json.loads(row["params"])
+        path = params.get("path")
+        options = [f"{k}={v}" for k, v in sorted(params.items()) if k not in ("path", "digest", "deterministic")]
+        name = ", ".join([Path(path).stem, *options]) if path else row["policy"]
+        runs[name].append({"setup": f"{row['n_robots']}x{row['prey_distance']:g}", **{k: row[k] for k in FIELDS}})
+    return dict(runs)
+
+
+def markdown(db: Path) -> str:
+    runs = records_by_policy(db)
+    lines = ["| setup | before -> after | seeds | success before | after | difference [95 % CI] | McNemar p | "
+             "both succeed | completion after / before (median ratio) | permutation p |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    names = sorted(runs, key=lambda n: (n != "reference", n))
+    for i, before in enumerate(names):
+        for after in names[i + 1:]:
+            for r in compare_runs(runs[before], runs[after]):
+                lo, hi = r["difference_ci"]
+                diff = (r["after"] - r["before"]) / r["seeds"]
+                lines.append(f"| {r['setup']} | {before} -> {after} | {r['seeds']} | {r['before']} | {r['after']} | "
+                             f"{100 * diff:+.0f} pp [{100 * lo:+.0f}, {100 * hi:+.0f}] | {r['mcnemar_p']:.3f} | "
+                             f"{r['both']} | {r['time_ratio']:.2f} | {r['time_p']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("db", type=Path, help="a results DB of `python -m evaluation compare`")
+    parser.add_argument("--out", type=Path, help="also write the Markdown table here")
+    args = parser.parse_args(argv)
+    if not args.db.is_file():
+        parser.error(f"argument db: no results DB {args.db}")
+    table = markdown(args.db)
+    if args.out:
+        write_text_atomic(args.out, table)
+    print(table, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
