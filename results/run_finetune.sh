@@ -3,10 +3,13 @@
 # towards it and a critic warm-up (docs/learning.md, Fine-tuning).
 #   results/run_finetune.sh train 1.8     # fine-tune models/clone_along_behaviours_10x1.8.zip at (10, 1.8)
 #   results/run_finetune.sh compare 1.8   # controller vs clone vs fine-tuned, sampled, seeds 0-49, compiled engine
+#   results/run_finetune.sh checkpoint 1.8 8000000   # a checkpoint of the run, the same way, into the same DB
+#   results/run_finetune.sh confirm 1.8   # that checkpoint, the controller and the clone on fresh seeds 50-99
 #   results/run_finetune.sh curves        # the training curves of the runs made
 # (and the same with 2.4). One process, one torch thread. Training envs use seeds 3000-3015 (no evaluation or
 # cloning run uses them). Resumable: compare reuses the trials in the DB; an interrupted train saves its model
-# (continue with --resume runs/finetune_10xD/model.zip --out runs/finetune_10xD, the same options).
+# (continue with the same options but --resume runs/finetune_10xD/model.zip --bc-model CLONE: the BC target stays
+# the clone, and the schedule goes on from the model's step count).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python=${PYTHON:-.venv/bin/python}
@@ -14,6 +17,8 @@ out=results/learning/finetune
 clone=models/clone_along_behaviours_10x1.8.zip
 distance=${2:-1.8}
 run=runs/finetune_10x$distance
+# a sampled learned model's spec, pinned to its file's digest
+spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=0"; }
 case "${1:-}" in
 train)
     # 16,000,000 agent-decisions: the first 1,600,000 fit the critic only (the actor frozen), the BC weight then
@@ -33,17 +38,36 @@ compare)
     # primitives (deterministic=0), seeded by the trial's policy seed; 10,000 s trials, seeds 0-49
     model=models/finetune_behaviours_10x$distance.zip
     [[ -f "$model" ]] || cp "$run/model.zip" "$model"
-    spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=0"; }
     "$python" -m evaluation compare --policies reference "$(spec "$clone")" "$(spec "$model")" \
         --setups "10x$distance" --seeds 0-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
         --db "$out/compare.db" --out "$out/10x$distance"
     PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$out/compare.db" --out "$out/paired.md"
     ;;
+checkpoint)
+    # one checkpoint of the run (the steps as the third argument; 8000000: where the BC weight reached 0), sampled,
+    # into the same DB: where along the run the policy changed
+    steps=${3:?usage: $0 checkpoint D STEPS}
+    model=models/experiments/finetune_behaviours_10x${distance}_${steps}.zip
+    mkdir -p models/experiments
+    [[ -f "$model" ]] || cp "$run/checkpoints/ppo_${steps}_steps.zip" "$model"
+    "$python" -m evaluation compare --policies "$(spec "$model")" --setups "10x$distance" --seeds 0-49 --time-limit 10000 \
+        --engine compiled --workers 1 --no-progress --db "$out/compare.db" --out "$out/10x${distance}_${steps}"
+    PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$out/compare.db" --out "$out/paired.md"
+    ;;
+confirm)
+    # the 8,000,000-step checkpoint against the controller and the clone on fresh seeds 50-99 (its own DB)
+    model=models/experiments/finetune_behaviours_10x${distance}_8000000.zip
+    "$python" -m evaluation compare --policies reference "$(spec "$clone")" "$(spec "$model")" \
+        --setups "10x$distance" --seeds 50-99 --time-limit 10000 --engine compiled --workers 1 --no-progress \
+        --db "$out/confirm/compare.db" --out "$out/confirm/10x$distance"
+    PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$out/confirm/compare.db" \
+        --out "$out/confirm/paired.md"
+    ;;
 curves)
     "$python" -m training.curves runs/finetune_10x* --fine-tuning --out "$out/curves"
     ;;
 *)
-    echo "usage: $0 train|compare|curves [1.8|2.4]" >&2
+    echo "usage: $0 train|compare|checkpoint|confirm|curves [1.8|2.4] [STEPS]" >&2
     exit 2
     ;;
 esac
