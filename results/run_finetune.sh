@@ -5,6 +5,7 @@
 #   results/run_finetune.sh compare 1.8   # controller vs clone vs fine-tuned, sampled, seeds 0-49, compiled engine
 #   results/run_finetune.sh checkpoint 1.8 8000000   # a checkpoint of the run, the same way, into the same DB
 #   results/run_finetune.sh confirm 1.8   # that checkpoint, the controller and the clone on fresh seeds 50-99
+#   results/run_finetune.sh best          # the controller with the race's best pairs on the same seeds
 #   results/run_finetune.sh curves        # the training curves of the runs made
 # (and the same with 2.4). One process, one torch thread. Training envs use seeds 3000-3015 (no evaluation or
 # cloning run uses them). Resumable: compare reuses the trials in the DB; an interrupted train saves its model
@@ -45,12 +46,12 @@ compare)
     ;;
 checkpoint)
     # one checkpoint of the run (the steps as the third argument; 8000000: where the BC weight reached 0), sampled,
-    # into the same DB: where along the run the policy changed
+    # with the controller and the clone (their trials reused where the DB holds them)
     steps=${3:?usage: $0 checkpoint D STEPS}
     model=models/experiments/finetune_behaviours_10x${distance}_${steps}.zip
     mkdir -p models/experiments
     [[ -f "$model" ]] || cp "$run/checkpoints/ppo_${steps}_steps.zip" "$model"
-    "$python" -m evaluation compare --policies "$(spec "$model")" --setups "10x$distance" --seeds 0-49 --time-limit 10000 \
+    "$python" -m evaluation compare --policies reference "$(spec "$clone")" "$(spec "$model")" --setups "10x$distance" --seeds 0-49 --time-limit 10000 \
         --engine compiled --workers 1 --no-progress --db "$out/compare.db" --out "$out/10x${distance}_${steps}"
     PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$out/compare.db" --out "$out/paired.md"
     ;;
@@ -63,11 +64,24 @@ confirm)
     PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$out/confirm/compare.db" \
         --out "$out/confirm/paired.md"
     ;;
+best)
+    # the controller with the race's best pair (docs/reproduction.md; confirmed on seeds 2000-2099) on the same
+    # seeds: (2^-5, 2^-7) at (10, 1.8) on 0-49 and 50-99, (2^-7, 2^-8) at (10, 2.4) on 0-49
+    best18="reference:p_explore_to_chain=0.03125,p_chain_to_explore=0.0078125"
+    best24="reference:p_explore_to_chain=0.0078125,p_chain_to_explore=0.00390625"
+    for run_args in "$best18 10x1.8 0-49 $out" "$best18 10x1.8 50-99 $out/confirm" "$best24 10x2.4 0-49 $out"; do
+        read -r policy nxd seeds db_dir <<< "$run_args"
+        "$python" -m evaluation compare --policies "$policy" --setups "$nxd" --seeds "$seeds" --time-limit 10000 \
+            --engine compiled --workers 1 --no-progress --db "$db_dir/compare.db" --out "$db_dir/best_pair_$nxd"
+        PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$db_dir/compare.db" \
+            --out "$db_dir/paired.md"
+    done
+    ;;
 curves)
     "$python" -m training.curves runs/finetune_10x* --fine-tuning --out "$out/curves"
     ;;
 *)
-    echo "usage: $0 train|compare|checkpoint|confirm|curves [1.8|2.4] [STEPS]" >&2
+    echo "usage: $0 train|compare|checkpoint|confirm|best|curves [1.8|2.4] [STEPS]" >&2
     exit 2
     ;;
 esac

@@ -1,7 +1,7 @@
 """Paired comparisons of the policies in a `compare` DB, seed by seed (`evaluation.paired.compare_runs`): the exact
 McNemar test and a paired-bootstrap interval on success, the median per-seed completion-time ratio where both
-succeed with a sign-flip permutation p. Each policy is named by the model file in its spec and its options other
-than the path, digest and sampling (`min_probability=0.002`), or by its name ('reference').
+succeed with a sign-flip permutation p. A learned policy is named by the model file in its spec and its options other
+than the path, digest and sampling (`min_probability=0.002`), the controller by its pair ('reference(2^-3, 2^-8)').
 
     python results/learning/finetune/paired.py results/learning/finetune/compare.db \
         --out results/learning/finetune/paired.md
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -31,7 +32,11 @@ def records_by_policy(db: Path) -> dict[str, list[dict]]:
         params = json.loads(row["params"])
         path = params.get("path")
         options = [f"{k}={v}" for k, v in sorted(params.items()) if k not in ("path", "digest", "deterministic")]
-        name = ", ".join([Path(path).stem, *options]) if path else row["policy"]
+        if path:
+            name = ", ".join([Path(path).stem, *options])
+        else:
+            pair = (params.get("p_explore_to_chain"), params.get("p_chain_to_explore"))
+            name = f"{row['policy']}(" + ", ".join(f"2^{math.log2(p):g}" if p else "default" for p in pair) + ")"
         runs[name].append({"setup": f"{row['n_robots']}x{row['prey_distance']:g}", **{k: row[k] for k in FIELDS}})
     return dict(runs)
 
@@ -41,7 +46,7 @@ def markdown(db: Path) -> str:
     lines = ["| setup | before -> after | seeds | success before | after | difference [95 % CI] | McNemar p | "
              "both succeed | completion after / before (median ratio) | permutation p |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    names = sorted(runs, key=lambda n: (n != "reference", n))
+    names = sorted(runs, key=lambda n: (not n.startswith("reference"), n))
     for i, before in enumerate(names):
         for after in names[i + 1:]:
             for r in compare_runs(runs[before], runs[after]):
