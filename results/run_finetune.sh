@@ -6,6 +6,7 @@
 #   results/run_finetune.sh checkpoint 1.8 8000000   # a checkpoint of the run, the same way, into the same DB
 #   results/run_finetune.sh confirm 1.8   # that checkpoint, the controller and the clone on fresh seeds 50-99
 #   results/run_finetune.sh best          # the controller with the race's best pairs on the same seeds
+#   results/run_finetune.sh across        # the (10, 1.8) checkpoint at (10, 2.4)
 #   results/run_finetune.sh curves        # the training curves of the runs made
 # (and the same with 2.4). One process, one torch thread. Training envs use seeds 3000-3015 (no evaluation or
 # cloning run uses them). Resumable: compare reuses the trials in the DB; an interrupted train saves its model
@@ -77,11 +78,18 @@ best)
             --out "$db_dir/paired.md"
     done
     ;;
+across)
+    # the model fine-tuned at (10, 1.8), its 8,000,000 checkpoint, at (10, 2.4) on seeds 0-49, into the same DB
+    model=models/experiments/finetune_behaviours_10x1.8_8000000.zip
+    "$python" -m evaluation compare --policies "$(spec "$model")" --setups 10x2.4 --seeds 0-49 --time-limit 10000 \
+        --engine compiled --workers 1 --no-progress --db "$out/compare.db" --out "$out/across_10x2.4"
+    PYTHONPATH=${PYTHONPATH:-.} "$python" results/learning/finetune/paired.py "$out/compare.db" --out "$out/paired.md"
+    ;;
 curves)
     "$python" -m training.curves runs/finetune_10x* --fine-tuning --out "$out/curves"
     ;;
 *)
-    echo "usage: $0 train|compare|checkpoint|confirm|best|curves [1.8|2.4] [STEPS]" >&2
+    echo "usage: $0 train|compare|checkpoint|confirm|best|across|curves [1.8|2.4] [STEPS]" >&2
     exit 2
     ;;
 esac

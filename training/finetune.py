@@ -20,8 +20,9 @@ clone, decaying to 0, and a critic warm-up (issue 13).
   one), so the updates fit the critic to the clone's own returns before advantages from it move the actor; a
   random critic's advantages would otherwise push the clone off at the start, before the BC term could help.
 
-The KL to the clone on each rollout's observations is logged as `train/kl_to_clone`, the weight as
-`train/bc_coef`. Saved models are plain PPO zips (the clone and the schedule are not saved with them).
+With a clone, the KL to it on each rollout's observations is logged as `train/kl_to_clone` and the weight as
+`train/bc_coef`; with a warm-up, `train/actor_frozen`. Saved models are plain PPO zips (the clone and the schedule
+are not saved with them).
 """
 
 from __future__ import annotations
@@ -114,13 +115,15 @@ class RegularisedPPO(PPO):
         frozen = self.schedule.actor_frozen(self.num_timesteps)
         with _actor_frozen(self.policy, frozen):
             super().train()
+        if self.schedule.critic_warmup_steps:
+            self.logger.record("train/actor_frozen", float(frozen))
+        if self.clone is None:
+            return
         weight = self.schedule.bc_weight(self.num_timesteps)
-        self.logger.record("train/bc_coef", weight)
-        self.logger.record("train/actor_frozen", float(frozen))
         if weight > 0:
             self._bc_pass(weight)
-        if self.clone is not None:
-            self.logger.record("train/kl_to_clone", self.rollout_kl())
+        self.logger.record("train/bc_coef", weight)
+        self.logger.record("train/kl_to_clone", self.rollout_kl())
 
     def _bc_pass(self, weight: float) -> None:
         """One pass over the rollout's observations minimising weight x KL(clone || policy)."""
