@@ -42,7 +42,7 @@ TRIAL_SECONDS = 1000.0
 COST_SECONDS = 500.0
 COST_TRIALS = 8
 CORE_ROUNDS = 2
-RACE_DB = Path(__file__).resolve().parents[1] / "results" / "fig5_race_along" / "race.db"  # today's controller's
+RACE_DB = Path(__file__).resolve().parents[1] / "results" / "fig5_race_look" / "race.db"  # today's controller's
 TRIAL_STEPS = steps_for(TIME_LIMIT, ChainEnvConfig().control_dt)  # 83,334
 REPEATS = 3
 
