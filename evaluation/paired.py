@@ -114,10 +114,14 @@ def markdown(before: Path, after: Path) -> str:
              "both succeed | completion after / before (median ratio) | permutation p |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for name, label in (("success", "strict"), ("tolerant_success", "tolerant")):
-        for r in compare_runs(a, b, name):
-            lo, hi = r["difference_ci"]
-            diff = (r["after"] - r["before"]) / r["seeds"]
-            lines.append(f"| {label} | {r['setup']} | {r['seeds']} | {r['before']} | {r['after']} | "
-                         f"{100 * diff:+.0f} pp [{100 * lo:+.0f}, {100 * hi:+.0f}] | {r['mcnemar_p']:.3f} | "
-                         f"{r['both']} | {r['time_ratio']:.2f} | {r['time_p']:.3f} |")
+        lines += [f"| {label} | {r['setup']} | {comparison_cells(r)}" for r in compare_runs(a, b, name)]
     return "\n".join(lines) + "\n"
+
+
+def comparison_cells(r: dict) -> str:
+    """One `compare_runs` row's cells from its seed count on, as a Markdown row's tail: seeds, successes before and
+    after, the difference with its interval, McNemar p, seeds both succeed, the completion ratio and its p."""
+    lo, hi = r["difference_ci"]
+    diff = (r["after"] - r["before"]) / r["seeds"]
+    return (f"{r['seeds']} | {r['before']} | {r['after']} | {100 * diff:+.0f} pp [{100 * lo:+.0f}, {100 * hi:+.0f}] | "
+            f"{r['mcnemar_p']:.3f} | {r['both']} | {r['time_ratio']:.2f} | {r['time_p']:.3f} |")

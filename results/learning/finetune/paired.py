@@ -16,7 +16,7 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-from evaluation.paired import compare_runs
+from evaluation.paired import compare_runs, comparison_cells
 from evaluation.store import Store
 from policies.atomic import write_text_atomic
 
@@ -49,12 +49,8 @@ def markdown(db: Path) -> str:
     names = sorted(runs, key=lambda n: (not n.startswith("reference"), n))
     for i, before in enumerate(names):
         for after in names[i + 1:]:
-            for r in compare_runs(runs[before], runs[after]):
-                lo, hi = r["difference_ci"]
-                diff = (r["after"] - r["before"]) / r["seeds"]
-                lines.append(f"| {r['setup']} | {before} -> {after} | {r['seeds']} | {r['before']} | {r['after']} | "
-                             f"{100 * diff:+.0f} pp [{100 * lo:+.0f}, {100 * hi:+.0f}] | {r['mcnemar_p']:.3f} | "
-                             f"{r['both']} | {r['time_ratio']:.2f} | {r['time_p']:.3f} |")
+            lines += [f"| {r['setup']} | {before} -> {after} | {comparison_cells(r)}"
+                      for r in compare_runs(runs[before], runs[after])]
     return "\n".join(lines) + "\n"
 
 
