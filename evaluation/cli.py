@@ -9,6 +9,7 @@ import importlib
 import json
 import math
 import sys
+from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
@@ -167,6 +168,10 @@ def build_parser() -> argparse.ArgumentParser:
     race.add_argument("--time-limit", type=positive(float), default=10_000.0)
     race.add_argument("--db", required=True, type=Path, help="SQLite results file (created if missing)")
     race.add_argument("--out", required=True, type=Path, help="folder for race.md")
+    race.add_argument("--confirm-seeds", type=seeds_arg, help="after each race, rerun its leaders on these fresh "
+                      "seeds (Fig. 5's confirmation; none of them may be raced on)")
+    race.add_argument("--confirm-top", type=positive(int), default=3, help="leaders to confirm (default 3)")
+    race.add_argument("--confirm-db", type=Path, help="SQLite file for the confirmation trials (default: --db)")
     _runner_args(race)
     failures = sub.add_parser("failures", help="rerun trials and classify why their paths broke (resumes)")
     failures.add_argument("--policy", type=policy_arg, default=PolicySpec("reference"), metavar="SPEC")
@@ -257,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _race(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    from evaluation.race import race, write_race
+    from evaluation.race import confirm, race, write_race
     from evaluation.setups import PARAMETER_GRID
 
     if bool(args.policies) == bool(args.pairs):
@@ -266,6 +271,10 @@ def _race(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         parser.error("argument --params: only with --pairs")
     if args.alpha >= 1:
         parser.error(f"argument --alpha: {args.alpha} must lie in (0, 1)")
+    if args.confirm_seeds and (reused := sorted(set(args.seeds).intersection(args.confirm_seeds))):
+        parser.error(f"argument --confirm-seeds: seed {reused[0]} is also in --seeds; confirmation needs fresh seeds")
+    if args.confirm_db and not args.confirm_seeds:
+        parser.error("argument --confirm-db: only with --confirm-seeds")
     extra = dict(args.params.params) if args.params else {}
     candidates = args.policies or [PolicySpec("reference", {**extra, "p_explore_to_chain": pe,
                                                             "p_chain_to_explore": pc}) for pe, pc in PARAMETER_GRID]
@@ -276,12 +285,18 @@ def _race(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         races = [(s.label, [(s, seed) for seed in args.seeds]) for s in args.setups]
     overrides = overrides_from(args.subparser, args, OWNED_FIELDS)
     results = []
-    with Store(args.db) as store:
+    backend = _backend(args)
+    confirm_db = Store(args.confirm_db) if args.confirm_db else None
+    with Store(args.db) as store, confirm_db or nullcontext(store) as confirm_store:
         for name, instances in races:  # race.md is rewritten after each race, so a stopped run keeps its report
             results.append(race(name, candidates, instances, store, args.time_limit, args.block, args.first_test,
-                                args.alpha, args.workers, _backend(args), progress=not args.no_progress,
+                                args.alpha, args.workers, backend, progress=not args.no_progress,
                                 engine=args.engine, config_overrides=overrides))
             path = write_race(results, args.out, args.time_limit, args.alpha)
+            if args.confirm_seeds:
+                confirm(results[-1], args.confirm_seeds, confirm_store, args.time_limit, args.confirm_top,
+                        args.workers, backend, args.engine, overrides)
+                path = write_race(results, args.out, args.time_limit, args.alpha)
     print(path)
 
 
