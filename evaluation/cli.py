@@ -143,6 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--policy", help="the policy to report (default: reference, else the most common)")
     report.add_argument("--config", type=config_arg, metavar="JSON",
                         help="the config overrides of the trials to report, when the DB holds several ('{}' = none)")
+    report.add_argument("--race-db", type=Path, help="the race DB the pairs were confirmed from (`race "
+                        "--confirm-seeds`): its pair counts per setup settle the section 5.2 rows")
     compare = sub.add_parser("compare", help="two or more policies on the same setups and seeds",
                              formatter_class=HelpFormatter, usage=SHORT_USAGE)
     compare.add_argument("--policies", nargs="+", type=policy_arg, required=True, metavar="SPEC")
@@ -228,7 +230,9 @@ def main(argv: list[str] | None = None) -> int:
             _sweep(parser, args)
         elif args.command == "report":
             write_report = _needs_matplotlib("report", "evaluation.report").write_report
-            for path in write_report(args.db, args.out, args.policy, args.config):
+            if args.race_db and not args.race_db.is_file():
+                parser.error(f"argument --race-db: {args.race_db} is not a file")
+            for path in write_report(args.db, args.out, args.policy, args.config, args.race_db):
                 print(path)
         elif args.command == "compare":
             run_compare = _needs_matplotlib("compare", "evaluation.compare").run_compare

@@ -37,8 +37,10 @@ def paper_statement(setup: Setup) -> str:
     return "; ".join(parts)
 
 
-def setup_rows(groups: list[Group]) -> list[tuple[str, str, str, str]]:
-    """(setup, paper, ours, agreement) for each of the 18 setups."""
+def setup_rows(groups: list[Group], raced: dict[Setup, int] | None = None) -> list[tuple[str, str, str, str]]:
+    """(setup, paper, ours, agreement) for each of the 18 setups. `raced`: per setup, how many pairs a race compared
+    before the pairs in `groups` were confirmed (`raced_pairs`); the best-of-grid claims are settled by that count,
+    not by the few pairs confirmed."""
     rows = []
     for setup in PAPER_SETUPS:
         best = best_groups(groups, setup, k=len(PARAMETER_GRID))
@@ -46,10 +48,12 @@ def setup_rows(groups: list[Group]) -> list[tuple[str, str, str, str]]:
             rows.append((setup.label, paper_statement(setup), "no data", "not run"))
             continue
         top = best[0]
-        lo, hi = top.rate_interval
-        ours = (f"best {_pair(top.pair)}: {100 * top.rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}] of {top.n} "
-                f"trials; {len(best)} of {len(PARAMETER_GRID)} pairs run")
-        verdicts = [_success_verdict(setup, top, len(best))] + _trend_verdicts(setup, best)
+        compared = (raced or {}).get(setup)
+        ours = (f"best {_pair(top.pair)}: {format_rate(top)} of {top.n} trials (tolerant path test "
+                f"{format_tolerant_rate(top)}); " + (f"the top {len(best)} of {compared} pairs raced, confirmed"
+                                                     if compared else
+                                                     f"{len(best)} of {len(PARAMETER_GRID)} pairs run"))
+        verdicts = [_success_verdict(setup, top, compared or len(best))] + _trend_verdicts(setup, best)
         if top.n < TRIALS:
             verdicts.append(f"{top.n} trials, not the paper's {TRIALS}")
         rows.append((setup.label, paper_statement(setup), ours, "; ".join(verdicts)))

@@ -10,7 +10,7 @@ from typing import Any
 from evaluation import figures
 from evaluation.paper import fig6_rows, fig7_rows, format_rate, format_seconds, format_tolerant_rate, setup_rows
 from evaluation.presets import FIG6_SETUP
-from evaluation.setups import FIG6_SETS, PAPER_SETUPS, prob_label
+from evaluation.setups import FIG6_SETS, PAPER_SETUPS, Setup, prob_label
 from evaluation.stats import PAIR_KEYS, Group, best_groups, group_trials
 from evaluation.store import Store, StoreError, config_json
 from policies.atomic import write_text_atomic
@@ -42,11 +42,12 @@ def fig6_series(store: Store, rows: list[dict]) -> Series:
 
 
 def write_report(db: str | Path, out: str | Path, policy: str | None = None,
-                 config: dict[str, Any] | None = None) -> list[Path]:
+                 config: dict[str, Any] | None = None, race_db: str | Path | None = None) -> list[Path]:
     """Write the figures (PNG + SVG) and summary.md into `out`; returns the files written.
 
     The DB is opened read-only. `policy` picks the trials (default: `pick_policy`); `config` their config overrides,
-    needed only when the policy's trials were run under several ({} = the defaults).
+    needed only when the policy's trials were run under several ({} = the defaults). `race_db`: the race the DB's
+    pairs were confirmed from (`evaluation race --confirm-seeds`), whose pair counts settle the section 5.2 rows.
     """
     out = Path(out)
     with Store(db, read_only=True) as store:
@@ -62,6 +63,7 @@ def write_report(db: str | Path, out: str | Path, policy: str | None = None,
             raise StoreError(f"{db} holds trials of policy {policy!r} from code versions {', '.join(versions)}; "
                              "a report over several versions would count cells twice")
         series = fig6_series(store, rows)
+    raced = raced_pairs(race_db, policy, versions[0] if versions else None) if race_db else None
     groups = group_trials(rows)
     notes = {s.pair: s.note for s in FIG6_SETS}
     out.mkdir(parents=True, exist_ok=True)
@@ -69,8 +71,21 @@ def write_report(db: str | Path, out: str | Path, policy: str | None = None,
             "Success heatmaps": figures.success_heatmaps(groups, out),
             "Fig. 6 (exploration, longest chain)": figures.fig6_exploration(series, out, notes),
             "Fig. 7 (completion time)": figures.fig7_completion(groups, out)}
-    summary = write_text_atomic(out / "summary.md", _markdown(db, policy, all_rows, rows, groups, series, made))
+    summary = write_text_atomic(out / "summary.md", _markdown(db, policy, all_rows, rows, groups, series, made,
+                                                              raced))
     return [p for paths in made.values() for p in paths] + [summary]
+
+
+def raced_pairs(race_db: str | Path, policy: str | None, version: str | None) -> dict[Setup, int]:
+    """Per setup, the number of (P(e->c), P(c->e)) pairs with trials of `policy` in a race DB; refuses a race run by
+    another code version than the confirmation's, whose leaders would not be this code's."""
+    with Store(race_db, read_only=True) as store:
+        rows = [r for r in store.trials() if r["policy"] == policy and r["status"] == "ok"]
+    versions = sorted({r["code_version"] for r in rows})
+    if version is not None and versions != [version]:
+        raise StoreError(f"race DB {race_db} holds trials of policy {policy!r} from code versions "
+                         f"{', '.join(versions) or 'none'}, not the report's {version}")
+    return dict(Counter(g.setup for g in group_trials(rows) if g.pair))
 
 
 def _one_config(db: str | Path, policy: str | None, rows: list[dict], config: dict[str, Any] | None) -> list[dict]:
@@ -90,14 +105,19 @@ def _one_config(db: str | Path, policy: str | None, rows: list[dict], config: di
 
 
 def _markdown(db: str | Path, policy: str | None, all_rows: list[dict], rows: list[dict], groups: list[Group],
-              series: Series, made: dict[str, list[Path]]) -> str:
+              series: Series, made: dict[str, list[Path]], raced: dict[Setup, int] | None) -> str:
     failed = sum(r["status"] == "failed" for r in all_rows)
     configs = sorted({r["config"] for r in rows})
     lines = [f"# Evaluation report: `{Path(db).name}`", "",
              f"Policy: **{policy or 'none'}**, config overrides {', '.join(configs) or '{}'} ({{}} = the model of "
              f"docs/model.md). {len(rows)} of its trials stored ({len(all_rows)} in the DB, "
              f"{failed} failed cells, left out of every number). Success rates with 95 % Wilson intervals; "
-             "completion times over successful trials, in simulated seconds.", "", "## Figures", ""]
+             "completion times over successful trials, in simulated seconds.", ""]
+    if raced is not None:
+        counts = ", ".join(f"{raced[s]} in {s.label}" for s in PAPER_SETUPS if s in raced)
+        lines += [f"The pairs are a race's leaders, confirmed on fresh seeds; the race compared {counts or 'no'} "
+                  "pairs, which the section 5.2 rows count.", ""]
+    lines += ["## Figures", ""]
     for title, paths in made.items():
         pngs = [p for p in paths if p.suffix == ".png"]
         lines.append(f"- {title}: " + (f"![{title}]({pngs[0].name})" if pngs else "skipped: no data in this DB"))
@@ -111,7 +131,7 @@ def _markdown(db: str | Path, policy: str | None, all_rows: list[dict], rows: li
                          f"{format_tolerant_rate(g)} |")
     lines += ["", "## Paper (section 5.2) vs ours, setup by setup", "", "| setup | paper | ours | agreement |",
               "|---|---|---|---|"]
-    lines += [f"| {' | '.join(row)} |" for row in setup_rows(groups)]
+    lines += [f"| {' | '.join(row)} |" for row in setup_rows(groups, raced)]
     lines += ["", "## Paper vs ours, Fig. 6 and Fig. 7", "", "| paper | ours | agreement |", "|---|---|---|"]
     lines += [f"| {' | '.join(row)} |" for row in fig6_rows(series) + fig7_rows(groups)]
     missing = [s.label for s in PAPER_SETUPS if not any(g.setup == s for g in groups)]

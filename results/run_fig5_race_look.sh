@@ -20,5 +20,6 @@ PYTHONPATH=$PWD "$PY" -m evaluation race --pairs paper --seeds 1000-1099 --block
     20x2.4 10x3.0 15x3.0 20x3.0 --db "$ROOT/results/fig5_race_look/race.db" --out "$ROOT/results/fig5_race_look" \
     --confirm-seeds 2000-2099 --confirm-db "$ROOT/results/fig5_race_look/confirm.db" --workers "${WORKERS:-1}" \
     --no-progress
-PYTHONPATH=$PWD "$PY" -m evaluation report "$ROOT/results/fig5_race_look/confirm.db" \
-    --out "$ROOT/results/fig5_race_look/confirm_report"
+# the report reads the stored trials only, so it runs from the checkout, with its report code (--race-db: 6a41690+)
+cd "$ROOT" && "$PY" -m evaluation report results/fig5_race_look/confirm.db --race-db results/fig5_race_look/race.db \
+    --out results/fig5_race_look/confirm_report

@@ -79,3 +79,40 @@ def test_intervals():
     assert wilson_interval(0, 0) == (0.0, 1.0)
     lo, hi = bootstrap_median_interval([1.0, 2.0, 3.0, 4.0, 100.0])
     assert 1.0 <= lo <= 3.0 <= hi <= 100.0
+
+
+def test_a_report_of_confirmed_race_leaders_settles_the_best_of_grid_claims_by_the_race(tmp_path):
+    from evaluation.setups import PARAMETER_GRID
+    from evaluation.store import StoreError
+
+    setup = Setup(10, 2.4)
+    with Store(tmp_path / "race.db") as store:  # every pair of the grid raced on two seeds
+        for cell in make_cells([reference(p) for p in PARAMETER_GRID], [setup], range(2), 10_000.0):
+            store.add_result(cell.key("v"), result(cell, False, None))
+    with Store(tmp_path / "other.db") as store:  # the same race by another code version
+        for cell in make_cells([reference(p) for p in PARAMETER_GRID[:5]], [setup], range(2), 10_000.0):
+            store.add_result(cell.key("w"), result(cell, False, None))
+    with Store(tmp_path / "confirm.db") as store:  # its top 3 on 20 fresh seeds: half succeed
+        for cell in make_cells([reference(p) for p in PAIRS[:3]], [setup], range(100, 120), 10_000.0):
+            success = cell.seed % 2 == 0
+            store.add_result(cell.key("v"), result(cell, success, 2_000.0 if success else None))
+
+    def row_of(summary: str) -> str:
+        return next(line for line in summary.splitlines() if line.startswith("| 10x2.4 | best success"))
+
+    write_report(tmp_path / "confirm.db", tmp_path / "alone")
+    alone = row_of((tmp_path / "alone" / "summary.md").read_text())
+    assert "3 of 121 pairs run" in alone and "not settled: too few pairs run" in alone
+    assert main(["report", str(tmp_path / "confirm.db"), "--race-db", str(tmp_path / "race.db"), "--out",
+                 str(tmp_path / "raced")]) == 0
+    summary = (tmp_path / "raced" / "summary.md").read_text()
+    assert "the race compared 121 in 10x2.4 pairs" in summary
+    raced = row_of(summary)
+    assert "the top 3 of 121 pairs raced, confirmed" in raced
+    assert "success disagrees: ours below the paper's 97 %" in raced
+    assert "(tolerant path test 0 % [0, 16])" in raced, "beside the strict rate (these trials never pass it)"
+    with pytest.raises(StoreError, match="from code versions w, not the report's v"):
+        write_report(tmp_path / "confirm.db", tmp_path / "mixed", race_db=tmp_path / "other.db")
+    with pytest.raises(SystemExit):
+        main(["report", str(tmp_path / "confirm.db"), "--race-db", str(tmp_path / "missing.db"), "--out",
+              str(tmp_path / "x")])
