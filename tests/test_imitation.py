@@ -116,3 +116,34 @@ def test_sampling_with_a_probability_floor_never_draws_a_rare_primitive():
     assert_same_actions(env, observations, floored, greedy, steps=40)
     with pytest.raises(ValueError, match="min_probability"):
         LearnedPolicy.load(CLONE, min_probability=1.0)
+
+
+def test_a_clone_across_setups_learns_from_each_and_reports_its_agreement_per_setup(tmp_path):
+    """`--setups` with two group sizes: every seed runs on both (rows of 4 and of 6 robots a step, each part
+    featurised with its own N), the held-out agreement comes per setup, and the clone acts at either N."""
+    import json
+
+    from training.imitation import train
+
+    cfg, _ = parse_args(["--out", str(tmp_path), "--setups", "4x0.6", "6x1.2", "--bc-seeds", "1000", "--bc-time",
+                         "30", "--dagger-rounds", "1", "--dagger-seeds", "1", "--dagger-time", "12",
+                         "--heldout-seeds", "2000", "--heldout-time", "12", "--every", "1", "--epochs", "1",
+                         "--net-arch", "16"])
+    train(cfg)
+    log = json.loads((tmp_path / "imitation.json").read_text())
+    bc = record(4, 0.6, [1000], 30.0), record(6, 1.2, [1000], 30.0)
+    assert log["rounds"][0]["rows"] == len(bc[0]) + len(bc[1]), "each setup's episodes, all their rows"
+    assert log["rounds"][1]["rows"] > log["rounds"][0]["rows"], "DAgger added the learner's episodes on both"
+    per_setup = log["rounds"][-1]["heldout"]["per_setup"]
+    assert set(per_setup) == {"4x0.6", "6x1.2"}
+    assert per_setup["4x0.6"]["rows"] == len(record(4, 0.6, [2000], 12.0))
+    for n_robots in (4, 6):
+        env = chainenv.parallel_env(n_robots=n_robots, prey_distance=0.6)
+        policy = LearnedPolicy.load(tmp_path / "model.zip", layout=env.layout)
+        observations, _ = env.reset(seed=0)
+        policy.reset(env.possible_agents, seed=0)
+        actions = policy.act(observations)
+        assert set(actions) == set(env.possible_agents) and all(env.action_space(a).contains(actions[a])
+                                                                 for a in actions)
+    with pytest.raises(SystemExit):
+        parse_args(["--out", "x", "--setups", "10x"])

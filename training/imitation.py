@@ -1,6 +1,7 @@
 """Behaviour cloning, then DAgger, of the reference controller at the behaviours level (issue 13).
 
-    python -m training.imitation --out runs/clone_10x1.8 --distance 1.8 --memory previous
+    python -m training.imitation --out runs/clone_10x1.8 --setups 10x1.8 --memory previous
+    python -m training.imitation --out runs/generalist --setups 5x0.6 5x1.2 ... 20x3.0 --bc-seeds 1000  # across setups
 
 The clone is SB3's own `ActorCriticPolicy` (PPO's "MlpPolicy") trained on the negative log-likelihood of the
 controller's primitive labels (`training.clone_data`), saved as a PPO zip with its model card, so that
@@ -16,6 +17,10 @@ tail with probability P(e->c) per step and leaves it with P(c->e), so a clone ru
 Memory (`--memory`): 'none' (the observation alone), 'previous' (plus a one-hot of the robot's previous primitive:
 the controller's behaviour and outward/homeward flag are what it did the step before), or 'stack4' (the last four
 observations, SB3's frame stack).
+
+Across setups (`--setups`, several): every seed of every round runs on each setup, so one clone learns the
+controller's decisions at every N and D it meets (the observation does not depend on N); the held-out agreement is
+reported per setup too.
 
 Writes OUT/model.zip and OUT/imitation.json (the config, per-round data sizes, losses, held-out agreement, wall time).
 With --agreement-only, measures OUT/model.zip's agreement on the held-out episodes again (OUT/agreement.json).
@@ -36,6 +41,7 @@ import torch
 from stable_baselines3 import PPO
 
 import chainenv
+from evaluation.setups import Setup, parse_setup
 from policies.atomic import write_text_atomic
 from policies.behaviour_wrapper import Primitive
 from policies.learned import LearnedPolicy, ModelCard, attach_card, previous_one_hot
@@ -55,10 +61,10 @@ class ImitationConfig:
     """One cloning run; every field but `out` is a command-line option (`--bc-seeds`, ...)."""
 
     out: Path
-    robots: int = _arg("number of robots N", 10)
-    distance: float = _arg("nest-prey distance D in metres", 1.8)
+    setups: tuple[str, ...] = _arg("setups N x D the episodes run on, each seed on every one", ("10x1.8",))
     memory: str = _arg("what the clone remembers: " + ", ".join(MEMORIES), "previous")
-    bc_seeds: tuple[int, ...] = _arg("env seeds of the controller-driven episodes (evaluation uses 0-49)",
+    bc_seeds: tuple[int, ...] = _arg("env seeds of the controller-driven episodes, on each setup (evaluation uses "
+                                     "0-49)",
                                      tuple(range(1000, 1006)))
     bc_time: float = _arg("seconds per controller-driven episode (an episode also ends at success)", 4000.0)
     dagger_rounds: int = _arg("DAgger rounds after behaviour cloning (0 = BC only)", 3)
@@ -155,9 +161,36 @@ def agreement(model: PPO, inputs: np.ndarray, labels: np.ndarray, previous: np.n
             "per_switch": switches}
 
 
+Recording = list[tuple[Setup, Demonstrations]]
+"""Demonstrations per setup: rows interleave the setup's N robots per step, so each part keeps its setup."""
+
+
+def _record(setups: list[Setup], seeds: list[int], time_limit: float, learner: LearnedPolicy | None = None,
+            every: int = 1) -> Recording:
+    """`record` on each setup with the same seeds, every `every`-th control step kept."""
+    return [(setup, _thin(record(setup.n_robots, setup.prey_distance, seeds, time_limit, learner=learner), every,
+                          setup.n_robots)) for setup in setups]
+
+
 def _thin(data: Demonstrations, every: int, n_robots: int) -> Demonstrations:
     step = np.arange(len(data)) // n_robots
     return data.subset(np.flatnonzero(step % every == 0))
+
+
+def _join(parts: Recording, card: ModelCard) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(inputs, labels, previous primitives) of all parts, one after the other."""
+    return (np.concatenate([features(data, card, setup.n_robots) for setup, data in parts]),
+            np.concatenate([data.primitives for _, data in parts]),
+            np.concatenate([data.previous for _, data in parts]))
+
+
+def _agreements(model: PPO, parts: Recording, card: ModelCard) -> dict[str, Any]:
+    """`agreement` over all parts, and per setup when there are several."""
+    result = agreement(model, *_join(parts, card))
+    if len(parts) > 1:
+        result["per_setup"] = {setup.label: agreement(model, *_join([(setup, data)], card))
+                               for setup, data in parts}
+    return result
 
 
 def train(cfg: ImitationConfig) -> Path:
@@ -165,16 +198,16 @@ def train(cfg: ImitationConfig) -> Path:
     controller, training on all data gathered so far after each; saves OUT/model.zip and OUT/imitation.json."""
     started = time.time()
     torch.set_num_threads(1)
+    setups = _setups(cfg)
     frame_stack, previous_primitive = MEMORIES[cfg.memory]
-    layout = chainenv.parallel_env(n_robots=cfg.robots, prey_distance=cfg.distance).layout
+    layout = chainenv.parallel_env(n_robots=setups[0].n_robots, prey_distance=setups[0].prey_distance).layout
     card = ModelCard.for_layout(layout, "behaviours", frame_stack=frame_stack, previous_primitive=previous_primitive,
                                 schema_params="controller", explore="along")
     model = make_model(card, cfg.net_arch, cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
     path = cfg.out / "model.zip"
-    heldout = record(cfg.robots, cfg.distance, list(cfg.heldout_seeds), cfg.heldout_time)
-    heldout_inputs = features(heldout, card, cfg.robots)
-    data = _thin(record(cfg.robots, cfg.distance, list(cfg.bc_seeds), cfg.bc_time), cfg.every, cfg.robots)
+    heldout = _record(setups, list(cfg.heldout_seeds), cfg.heldout_time)
+    data = _record(setups, list(cfg.bc_seeds), cfg.bc_time, every=cfg.every)
     log: dict[str, Any] = {"config": _jsonable(cfg), "card": asdict(card), "rounds": []}
     next_seed = max(cfg.bc_seeds) + 1
     for round_index in range(cfg.dagger_rounds + 1):
@@ -182,27 +215,26 @@ def train(cfg: ImitationConfig) -> Path:
             learner = LearnedPolicy(model, card, deterministic=False)
             seeds = list(range(next_seed, next_seed + cfg.dagger_seeds))
             next_seed += cfg.dagger_seeds
-            driven = record(cfg.robots, cfg.distance, seeds, cfg.dagger_time, learner=learner)
-            learner_heldout = agreement(model, features(driven, card, cfg.robots), driven.primitives, driven.previous)
-            data = Demonstrations.concatenate([data, _thin(driven, cfg.every, cfg.robots)])
-        losses = fit(model, features(data, card, cfg.robots), data.primitives, cfg.epochs, cfg.batch_size,
-                     cfg.learning_rate, cfg.seed + round_index)
-        entry = {"round": round_index, "rows": len(data), "agent_steps_recorded": _agent_steps(data, cfg.every),
-                 "losses": losses, "heldout": agreement(model, heldout_inputs, heldout.primitives, heldout.previous),
-                 "wall_s": time.time() - started}
+            driven = _record(setups, seeds, cfg.dagger_time, learner=learner)
+            learner_heldout = agreement(model, *_join(driven, card))
+            data += [(setup, _thin(part, cfg.every, setup.n_robots)) for setup, part in driven]
+        inputs, labels, _ = _join(data, card)
+        losses = fit(model, inputs, labels, cfg.epochs, cfg.batch_size, cfg.learning_rate, cfg.seed + round_index)
+        entry = {"round": round_index, "rows": len(labels), "agent_steps_recorded": len(labels) * cfg.every,
+                 "losses": losses, "heldout": _agreements(model, heldout, card), "wall_s": time.time() - started}
         if round_index:  # the learner's own states of this round, labelled, before it trained on them
             entry["learner_states_before_training"] = learner_heldout
         log["rounds"].append(entry)
-        print(json.dumps({k: v for k, v in entry.items() if k != "losses"}), flush=True)
+        print(json.dumps({k: v for k, v in entry.items() if k not in ("losses", "heldout")}
+                         | {"heldout_agreement": entry["heldout"]["agreement"]}), flush=True)
         save_model(model, path)
     log["wall_s"] = time.time() - started
     write_text_atomic(cfg.out / "imitation.json", json.dumps(log, indent=2) + "\n")
     return path
 
 
-def _agent_steps(data: Demonstrations, every: int) -> int:
-    """Robot control steps recorded (before thinning) for the rows in `data`."""
-    return len(data) * every
+def _setups(cfg: ImitationConfig) -> list[Setup]:
+    return [parse_setup(text) for text in cfg.setups]
 
 
 def _jsonable(cfg: ImitationConfig) -> dict[str, Any]:
@@ -229,6 +261,11 @@ def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
     args = vars(parser.parse_args(argv))
     agreement_only = args.pop("agreement_only")
     args = {name: tuple(value) if isinstance(value, list) else value for name, value in args.items()}
+    for text in args["setups"]:
+        try:
+            parse_setup(text)
+        except ValueError as error:
+            parser.error(f"argument --setups: {error}")
     for name, value in args.items():
         smallest = 0 if name == "dagger_rounds" else 1e-12  # seeds may be anything; other numbers are sizes
         if isinstance(value, (int, float)) and name != "seed" and value < smallest:
@@ -241,9 +278,8 @@ def heldout_agreement(cfg: ImitationConfig) -> dict[str, Any]:
     """`agreement` of the run's saved OUT/model.zip on its held-out episodes (controller-driven); writes
     OUT/agreement.json."""
     policy = LearnedPolicy.load(cfg.out / "model.zip")
-    heldout = record(cfg.robots, cfg.distance, list(cfg.heldout_seeds), cfg.heldout_time)
-    result = agreement(policy.model, features(heldout, policy.card, cfg.robots), heldout.primitives,
-                       heldout.previous)
+    result = _agreements(policy.model, _record(_setups(cfg), list(cfg.heldout_seeds), cfg.heldout_time),
+                         policy.card)
     write_text_atomic(cfg.out / "agreement.json", json.dumps(result, indent=2) + "\n")
     return result
 
