@@ -3,6 +3,8 @@
 #   results/run_imitation.sh train     # the three memories (previous primitive with DAgger; none and stack4 BC only)
 #   results/run_imitation.sh compare   # the shipped clone against the controller with the paper's pair
 #   results/run_imitation.sh floor     # the clone sampling with a probability floor, at (10, 1.8)
+#   results/run_imitation.sh generalist          # session 7: one clone across the 18 setups
+#   results/run_imitation.sh generalist-compare  # it against the controller on seeds 0-49 of every setup
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -10,6 +12,9 @@ cd "$(dirname "$0")/.."
 out=results/learning/imitation
 db=$out/compare.db
 clone=models/clone_behaviours_10x1.8.zip
+generalist=models/generalist_behaviours.zip
+ALL18="5x0.6 5x1.2 5x1.8 10x0.6 10x1.2 10x1.8 10x2.4 10x3.0 15x0.6 15x1.2 15x1.8 15x2.4 15x3.0 20x0.6 20x1.2 20x1.8"
+ALL18="$ALL18 20x2.4 20x3.0"
 case "${1:-}" in
 train)
     .venv/bin/python -m training.imitation --out runs/clone_prev_10x1.8 --memory previous
@@ -62,8 +67,26 @@ along)
         --setups 10x1.8 10x2.4 --seeds 0-49 --time-limit 10000 --engine compiled --workers 2 --no-progress \
         --db "$out/along/compare.db" --out "$out/along"
     ;;
+generalist)
+    # session 7: one clone of today's controller (the look round the nest; the paper's pair) across all 18 setups,
+    # issue 13's generalist by cloning: each seed on every setup (BC seed 1000, DAgger 1001-1003, held-out 2000),
+    # every 4th step kept. Trained at commit 06eaa54 (see docs/learning.md)
+    .venv/bin/python -m training.imitation --out runs/generalist --setups $ALL18 --bc-seeds 1000 --dagger-seeds 1 \
+        --every 4 --memory previous
+    mkdir -p "$out/generalist"
+    cp runs/generalist/imitation.json "$out/generalist/generalist_training.json"
+    cp runs/generalist/model.zip "$generalist"
+    ;;
+generalist-compare)
+    # the generalist (sampling its primitives) against the controller with the paper's pair, seeds 0-49 of each of
+    # the 18 setups, compiled engine; resumable
+    learned="policies.learned.from_file:path=$generalist,digest=sha256-$(sha256sum "$generalist" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
+        --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+        --db "$out/generalist/compare.db" --out "$out/generalist"
+    ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare" >&2
     exit 2
     ;;
 esac
