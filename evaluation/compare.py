@@ -20,6 +20,7 @@ from evaluation.figures import save  # noqa: E402
 from evaluation.measures import TOLERATED_BREAK  # noqa: E402
 from evaluation.policies import PolicySpec  # noqa: E402
 from evaluation.setups import Setup  # noqa: E402
+from evaluation.paired import PAIRED_FIELDS, compare_runs, comparison_cells  # noqa: E402
 from evaluation.paper import rate_text  # noqa: E402
 from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
 from evaluation.store import Store, config_json  # noqa: E402
@@ -44,7 +45,8 @@ def run_compare(policies: list[PolicySpec], setups: list[Setup], seeds: list[int
         run_sweep(cells, store, workers=workers, backend=backend, progress=progress, engine=engine)
         by_key = store.trials_by_key(cell.key(version).text for cell in cells)
     table = _summarise(cells, by_key, version)
-    markdown = write_text_atomic(out / "compare.md", _markdown(table, time_limit, config_overrides or {}))
+    paired = _paired(cells, by_key, version)
+    markdown = write_text_atomic(out / "compare.md", _markdown(table, time_limit, config_overrides or {}) + paired)
     return _plot(table, out) + [markdown]
 
 
@@ -69,6 +71,32 @@ def _summarise(cells: list[Cell], by_key: dict[str, dict], version: str) -> dict
         entry["median"] = float(np.median(entry["times"])) if entry["times"] else math.nan
         entry["median_ci"] = bootstrap_median_interval(entry["times"])
     return table
+
+
+def _paired(cells: list[Cell], by_key: dict[str, dict], version: str) -> str:
+    """Every policy against the first one given, setup by setup over the same seeds (`evaluation.paired`): success
+    difference with its paired interval and exact McNemar p, and the completion-time ratio where both succeed."""
+    records: dict[str, list[dict]] = {}
+    for cell in cells:
+        row = by_key.get(cell.key(version).text)
+        if row is not None and row["status"] == "ok":
+            records.setdefault(cell.policy.label, []).append(
+                {"setup": cell.setup.label, "seed": cell.seed, **{k: row[k] for k in PAIRED_FIELDS}})
+    baseline = cells[0].policy.label if cells else None
+    others = [label for label in dict.fromkeys(c.policy.label for c in cells) if label != baseline]
+    if baseline not in records or not others:
+        return ""
+    lines = ["", f"## Paired against {baseline}", "",
+             "Seed by seed on the seeds both ran (strict path test): successes of the first policy and of the other, "
+             "the difference with its 95 % paired-bootstrap interval and the exact McNemar p; where both succeed, "
+             "the median per-seed completion-time ratio (other / first) and its sign-flip permutation p.", "",
+             "| setup | policy | seeds | success, first | success, this | difference [95 % CI] | McNemar p | "
+             "both succeed | completion this / first (median ratio) | permutation p |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for label in others:
+        lines += [f"| {r['setup']} | {label} | {comparison_cells(r)}"
+                  for r in compare_runs(records[baseline], records.get(label, []))]
+    return "\n".join(lines) + "\n"
 
 
 def _markdown(table: dict[tuple[str, str], dict], time_limit: float, config_overrides: dict[str, Any]) -> str:

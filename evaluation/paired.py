@@ -52,6 +52,10 @@ def sign_flip_p(differences: np.ndarray) -> float:
     return float(np.mean(np.abs((flips * differences).mean(axis=1)) >= observed - 1e-12))
 
 
+PAIRED_FIELDS = ("success", "completion_time", "tolerant_success", "tolerant_completion_time")
+"""A trial's outcomes that a paired comparison reads, besides its setup and seed."""
+
+
 def compare_runs(before: list[dict], after: list[dict], name: str = "success") -> list[dict]:
     """Per setup, the paired comparison over the seeds both runs hold. `name` is the outcome field: 'success' or
     'tolerant_success' (with 'completion_time' or 'tolerant_completion_time' as its time)."""
@@ -92,8 +96,7 @@ def db_records(path: Path) -> list[dict]:
     for row in rows:
         setup = Setup(row["n_robots"], row["prey_distance"]).label
         runs[setup].add((row["policy"], row["params"], row["code_version"], row["time_limit"]))
-        records.append({"setup": setup, **{k: row[k] for k in ("seed", "success", "completion_time",
-                                                                "tolerant_success", "tolerant_completion_time")}})
+        records.append({"setup": setup, "seed": row["seed"], **{k: row[k] for k in PAIRED_FIELDS}})
     mixed = sorted(s for s, r in runs.items() if len(r) > 1)
     if mixed:
         raise ValueError(f"{path} holds more than one policy, parameter set, code version or time limit in setup(s) "

@@ -71,6 +71,8 @@ def test_compare_writes_a_table_and_a_plot(tmp_path):
     assert {p.name for p in written} == {"compare.png", "compare.svg", "compare.md"}
     table = (tmp_path / "cmp" / "compare.md").read_text()
     assert "| 3x0.6 | random | 2 | 0 % [0, 66] |" in table and "random(p_led=0.2)" in table
+    assert "## Paired against random" in table, "each other policy paired with the first, seed by seed"
+    assert "| 3x0.6 | random(p_led=0.2) | 2 | 0 | 0 | +0 pp [+0, +0] | 1.000 | 0 |" in table
 
 
 def test_intervals():

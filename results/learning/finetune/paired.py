@@ -16,11 +16,11 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-from evaluation.paired import compare_runs, comparison_cells
+from evaluation.paired import PAIRED_FIELDS, compare_runs, comparison_cells
 from evaluation.store import Store
 from policies.atomic import write_text_atomic
 
-FIELDS = ("seed", "success", "completion_time", "tolerant_success", "tolerant_completion_time")
+FIELDS = ("seed", *PAIRED_FIELDS)
 
 
 def records_by_policy(db: Path) -> dict[str, list[dict]]:
