@@ -5,6 +5,7 @@
 #   results/run_imitation.sh floor     # the clone sampling with a probability floor, at (10, 1.8)
 #   results/run_imitation.sh generalist          # session 7: one clone across the 18 setups
 #   results/run_imitation.sh generalist-compare  # it against the controller on seeds 0-49 of every setup
+#   results/run_imitation.sh generalist-best     # and against each raced setup's confirmed best pair
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -85,8 +86,23 @@ generalist-compare)
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/generalist/compare.db" --out "$out/generalist"
     ;;
+generalist-best)
+    # the generalist against the controller with each setup's confirmed best pair (results/fig5_race_look/race.md,
+    # "Confirmed leaders", session 7: the setups the race had finished), the same seeds and DB; the generalist's
+    # trials are the ones generalist-compare stored
+    learned="policies.learned.from_file:path=$generalist,digest=sha256-$(sha256sum "$generalist" | cut -c1-12),deterministic=0"
+    R="reference:p_explore_to_chain"
+    for best in "10x1.8 0.125 0.015625" "10x2.4 0.0625 0.0078125" "5x0.6 0.00390625 0.0009765625" \
+                "10x0.6 0.001953125 0.0009765625" "15x0.6 0.00390625 0.0009765625" "20x0.6 0.0625 0.001953125" \
+                "5x1.2 0.015625 0.0078125" "10x1.2 0.001953125 0.00390625" "15x1.2 0.25 0.0009765625"; do
+        read -r nxd pe pc <<< "$best"
+        .venv/bin/python -m evaluation compare --policies "$R=$pe,p_chain_to_explore=$pc" "$learned" --setups "$nxd" \
+            --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+            --db "$out/generalist/compare.db" --out "$out/generalist/best_$nxd"
+    done
+    ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best" >&2
     exit 2
     ;;
 esac
