@@ -14,6 +14,7 @@ from training.clone_data import record  # noqa: E402
 from training.imitation import MEMORIES, agreement, features, fit, make_model, parse_args  # noqa: E402
 
 CLONE = Path(__file__).parent.parent / "models" / "clone_behaviours_10x1.8.zip"
+GENERALIST = Path(__file__).parent.parent / "models" / "generalist_behaviours.zip"
 LAYOUT = chainenv.parallel_env().layout
 
 
@@ -74,6 +75,19 @@ def test_the_shipped_clone_reproduces_the_controllers_primitive_choices_on_held_
     result = agreement(policy.model, features(held_out, policy.card, 10), held_out.primitives, held_out.previous)
     assert result["agreement"] >= 0.99
     assert result["switch_rows"] > 20 and result["switch_agreement"] >= 0.5
+
+
+@pytest.mark.parametrize("setup", [(5, 1.8), (20, 2.4)])
+def test_the_generalist_reproduces_the_controllers_choices_at_other_group_sizes_and_distances(setup):
+    """The clone trained across the 18 setups (docs/learning.md, "The generalist"), on a short held-out episode (seed
+    3000, used by no training run) at a small and a large group."""
+    policy = LearnedPolicy.load(GENERALIST, layout=LAYOUT)
+    n_robots, distance = setup
+    held_out = record(n_robots, distance, [3000], 300.0)
+    result = agreement(policy.model, features(held_out, policy.card, n_robots), held_out.primitives,
+                       held_out.previous)
+    assert result["agreement"] >= 0.99
+    assert result["switch_rows"] > 20 and result["switch_agreement"] >= 0.4
 
 
 def test_the_clones_memory_resets_between_episodes():

@@ -25,8 +25,7 @@ def test_the_expected_ppo_models_are_shipped(level, distance):
 @pytest.mark.parametrize("path", sorted(MODELS.glob("*.zip")), ids=lambda p: p.name)
 def test_every_shipped_model_loads_and_acts_on_a_fresh_env(path):
     assert path.stat().st_size < 3_000_000
-    distance = float(path.stem.rpartition("x")[2])
-    env = chainenv.parallel_env(n_robots=10, prey_distance=distance)
+    env = chainenv.parallel_env(n_robots=10, prey_distance=_trained_distance(path))
     policy = LearnedPolicy.load(path, layout=env.layout)
     observations, _ = env.reset(seed=123)
     policy.reset(env.possible_agents, seed=123)
@@ -37,6 +36,14 @@ def test_every_shipped_model_loads_and_acts_on_a_fresh_env(path):
         assert all(a.shape == (6,) and a.dtype == np.float32 and np.isfinite(a).all() for a in actions.values())
         observations, *_ = env.step(actions)
     assert np.abs(env.world_state.positions - start).max() > 0.01  # the robots moved
+
+
+def _trained_distance(path: Path) -> float:
+    """D of a model named ..._NxD.zip; 1.8 for one trained across setups (the generalist)."""
+    try:
+        return float(path.stem.rpartition("x")[2])
+    except ValueError:
+        return 1.8
 
 
 def test_a_shipped_model_runs_a_trial_through_an_evaluation_spec_and_forms_a_path():
