@@ -8,6 +8,7 @@
 #   results/run_finetune.sh best          # the controller with the race's best pairs on the same seeds
 #   results/run_finetune.sh across        # the (10, 1.8) checkpoint at (10, 2.4)
 #   results/run_finetune.sh curves        # the training curves of the runs made
+#   results/run_finetune.sh generalist 1.8   # the same recipe from the generalist, to 8 M, and its comparison
 # (and the same with 2.4). One process, one torch thread. Training envs use seeds 3000-3015 (no evaluation or
 # cloning run uses them). Resumable: compare reuses the trials in the DB; an interrupted train saves its model
 # (continue with the same options but --resume runs/finetune_10xD/model.zip --bc-model CLONE: the BC target stays
@@ -34,6 +35,27 @@ train)
         --total-steps 16000000 --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
         --checkpoint-every 1000000 --no-progress
     cp "$run/train_config.json" "$out/train_config_10x$distance.json"
+    ;;
+generalist)
+    # session 7: the same recipe from the generalist (models/generalist_behaviours.zip, cloned across the 18 setups)
+    # at (10, D), stopped at 8,000,000 agent-decisions, where the BC weight reaches 0 (the point that was best at
+    # (10, 1.8) above); then it against the controller (the paper's pair) and the generalist at (10, 1.8) and
+    # (10, 2.4), seeds 0-49, into the generalist's comparison DB
+    generalist=models/generalist_behaviours.zip
+    grun=runs/finetune_generalist_10x$distance
+    "$python" -m training.train_ppo --resume "$generalist" --out "$grun" --robots 10 --distance "$distance" \
+        --action-level behaviours --previous-primitive --schema-params controller --explore along \
+        --engine compiled --reward sparse --seed 3000 --copies 16 --episode-time 3000 \
+        --n-steps 512 --batch-size 4096 --n-epochs 4 --learning-rate 1e-4 --gamma 0.999 --ent-coef 0 \
+        --total-steps 8000000 --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
+        --checkpoint-every 1000000 --no-progress
+    model=models/experiments/finetune_generalist_10x$distance.zip
+    cp "$grun/model.zip" "$model"
+    cp "$grun/train_config.json" "$out/train_config_generalist_10x$distance.json"
+    gout=results/learning/imitation/generalist
+    "$python" -m evaluation compare --policies reference "$(spec "$generalist")" "$(spec "$model")" \
+        --setups 10x1.8 10x2.4 --seeds 0-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
+        --db "$gout/compare.db" --out "$gout/finetuned_10x$distance"
     ;;
 compare)
     # the paper's pair (the reference controller's default), the clone and the fine-tuned model sampling their
