@@ -161,3 +161,22 @@ def test_a_clone_across_setups_learns_from_each_and_reports_its_agreement_per_se
                                                                  for a in actions)
     with pytest.raises(SystemExit):
         parse_args(["--out", "x", "--setups", "10x"])
+
+
+def test_pair_chooses_the_cloned_controller_and_the_cli_refuses_a_bad_one():
+    """`--pair` records the controller with that pair (its chain members leave at once with P(c->e) = 1), not the
+    paper's; a pair that is not two probabilities is refused."""
+    from evaluation.setups import parse_setup
+    from training.imitation import _record
+
+    cfg, _ = parse_args(["--out", "x", "--pair", "1", "1"])
+    assert cfg.pair == (1.0, 1.0)
+    (setup, data), = _record([parse_setup("4x0.6")], [1000], 30.0, cfg.pair)
+    ours = record(4, 0.6, [1000], 30.0, pair=(1.0, 1.0))
+    assert np.array_equal(data.primitives, ours.primitives)
+    papers = record(4, 0.6, [1000], 30.0)
+    shortest = min(len(papers), len(ours))
+    assert not np.array_equal(papers.primitives[:shortest], ours.primitives[:shortest])
+    for bad in (["0.5"], ["0.5", "0"], ["0.5", "1.5"]):
+        with pytest.raises(SystemExit):
+            parse_args(["--out", "x", "--pair", *bad])

@@ -2,6 +2,7 @@
 
     python -m training.imitation --out runs/clone_10x1.8 --setups 10x1.8 --memory previous
     python -m training.imitation --out runs/generalist --setups 5x0.6 5x1.2 ... 20x3.0 --bc-seeds 1000  # across setups
+    python -m training.imitation --out runs/clone_best_10x2.4 --setups 10x2.4 --pair 0.0625 0.0078125  # another pair
 
 The clone is SB3's own `ActorCriticPolicy` (PPO's "MlpPolicy") trained on the negative log-likelihood of the
 controller's primitive labels (`training.clone_data`), saved as a PPO zip with its model card, so that
@@ -44,6 +45,7 @@ import chainenv
 from evaluation.setups import Setup, parse_setup
 from policies.atomic import write_text_atomic
 from policies.behaviour_wrapper import Primitive
+from policies.paper_pair import PAPER_PAIR
 from policies.learned import LearnedPolicy, ModelCard, attach_card, previous_one_hot
 from training.clone_data import Demonstrations, record
 from training.train_ppo import save_model
@@ -62,6 +64,7 @@ class ImitationConfig:
 
     out: Path
     setups: tuple[str, ...] = _arg("setups N x D the episodes run on, each seed on every one", ("10x1.8",))
+    pair: tuple[float, ...] = _arg("the cloned controller's P(e->c) P(c->e) (default: the paper's pair)", PAPER_PAIR)
     memory: str = _arg("what the clone remembers: " + ", ".join(MEMORIES), "previous")
     bc_seeds: tuple[int, ...] = _arg("env seeds of the controller-driven episodes, on each setup (evaluation uses "
                                      "0-49)",
@@ -165,11 +168,12 @@ Recording = list[tuple[Setup, Demonstrations]]
 """Demonstrations per setup: rows interleave the setup's N robots per step, so each part keeps its setup."""
 
 
-def _record(setups: list[Setup], seeds: list[int], time_limit: float, learner: LearnedPolicy | None = None,
-            every: int = 1) -> Recording:
-    """`record` on each setup with the same seeds, every `every`-th control step kept."""
-    return [(setup, _thin(record(setup.n_robots, setup.prey_distance, seeds, time_limit, learner=learner), every,
-                          setup.n_robots)) for setup in setups]
+def _record(setups: list[Setup], seeds: list[int], time_limit: float, pair: tuple[float, ...],
+            learner: LearnedPolicy | None = None, every: int = 1) -> Recording:
+    """`record` of the controller with `pair` on each setup with the same seeds, every `every`-th control step
+    kept."""
+    return [(setup, _thin(record(setup.n_robots, setup.prey_distance, seeds, time_limit, learner=learner,
+                                 pair=(pair[0], pair[1])), every, setup.n_robots)) for setup in setups]
 
 
 def _thin(data: Demonstrations, every: int, n_robots: int) -> Demonstrations:
@@ -206,8 +210,8 @@ def train(cfg: ImitationConfig) -> Path:
     model = make_model(card, cfg.net_arch, cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
     path = cfg.out / "model.zip"
-    heldout = _record(setups, list(cfg.heldout_seeds), cfg.heldout_time)
-    data = _record(setups, list(cfg.bc_seeds), cfg.bc_time, every=cfg.every)
+    heldout = _record(setups, list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair)
+    data = _record(setups, list(cfg.bc_seeds), cfg.bc_time, cfg.pair, every=cfg.every)
     log: dict[str, Any] = {"config": _jsonable(cfg), "card": asdict(card), "rounds": []}
     next_seed = max(cfg.bc_seeds) + 1
     for round_index in range(cfg.dagger_rounds + 1):
@@ -215,7 +219,7 @@ def train(cfg: ImitationConfig) -> Path:
             learner = LearnedPolicy(model, card, deterministic=False)
             seeds = list(range(next_seed, next_seed + cfg.dagger_seeds))
             next_seed += cfg.dagger_seeds
-            driven = _record(setups, seeds, cfg.dagger_time, learner=learner)
+            driven = _record(setups, seeds, cfg.dagger_time, cfg.pair, learner=learner)
             learner_heldout = agreement(model, *_join(driven, card))
             data += [(setup, _thin(part, cfg.every, setup.n_robots)) for setup, part in driven]
         inputs, labels, _ = _join(data, card)
@@ -266,6 +270,8 @@ def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
             parse_setup(text)
         except ValueError as error:
             parser.error(f"argument --setups: {error}")
+    if len(args["pair"]) != 2 or not all(0 < p <= 1 for p in args["pair"]):
+        parser.error(f"argument --pair: give two probabilities P(e->c) P(c->e) in (0, 1], got {args['pair']}")
     for name, value in args.items():
         smallest = 0 if name == "dagger_rounds" else 1e-12  # seeds may be anything; other numbers are sizes
         if isinstance(value, (int, float)) and name != "seed" and value < smallest:
@@ -278,7 +284,7 @@ def heldout_agreement(cfg: ImitationConfig) -> dict[str, Any]:
     """`agreement` of the run's saved OUT/model.zip on its held-out episodes (controller-driven); writes
     OUT/agreement.json."""
     policy = LearnedPolicy.load(cfg.out / "model.zip")
-    result = _agreements(policy.model, _record(_setups(cfg), list(cfg.heldout_seeds), cfg.heldout_time),
+    result = _agreements(policy.model, _record(_setups(cfg), list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair),
                          policy.card)
     write_text_atomic(cfg.out / "agreement.json", json.dumps(result, indent=2) + "\n")
     return result
