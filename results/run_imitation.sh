@@ -6,6 +6,7 @@
 #   results/run_imitation.sh generalist          # session 7: one clone across the 18 setups
 #   results/run_imitation.sh generalist-compare  # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-best     # and against each raced setup's confirmed best pair
+#   results/run_imitation.sh best-2.4            # session 8: a clone of the controller with (10, 2.4)'s best pair
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -101,8 +102,24 @@ generalist-best)
             --db "$out/generalist/compare.db" --out "$out/generalist/best_$nxd"
     done
     ;;
+best-2.4)
+    # session 8: the single-setup recipe (BC seeds 1000-1005, 3 DAgger rounds of 4 seeds, held-out 2000-2001) at
+    # (10, 2.4), cloning the controller with that setup's confirmed best pair (2^-4, 2^-7) (results/fig5_race_look/
+    # race.md) instead of the paper's; then it, the controller with the paper's pair and with the best pair, seeds
+    # 0-49, its own DB
+    best=models/clone_best_behaviours_10x2.4.zip
+    .venv/bin/python -m training.imitation --out runs/clone_best_10x2.4 --setups 10x2.4 --pair 0.0625 0.0078125
+    cp runs/clone_best_10x2.4/model.zip "$best"
+    mkdir -p "$out/best_10x2.4"
+    cp runs/clone_best_10x2.4/imitation.json "$out/best_10x2.4/clone_best_training.json"
+    learned="policies.learned.from_file:path=$best,digest=sha256-$(sha256sum "$best" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies reference \
+        "reference:p_explore_to_chain=0.0625,p_chain_to_explore=0.0078125" "$learned" --setups 10x2.4 --seeds 0-49 \
+        --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+        --db "$out/best_10x2.4/compare.db" --out "$out/best_10x2.4"
+    ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4" >&2
     exit 2
     ;;
 esac
