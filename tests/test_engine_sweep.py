@@ -92,8 +92,9 @@ def test_compare_on_the_compiled_engine(tmp_path):
     out = tmp_path / "cmp"
     specs = [REFERENCE, PolicySpec("reference")]
     paths = run_compare(specs, [Setup(5, 0.6)], [0, 1], out, 60.0, workers=1, progress=False, engine="compiled")
-    text = (out / "compare.md").read_text()
-    assert out / "compare.md" in paths and text.count("| 5x0.6 |") == 2 and "| 2 |" in text
+    summary, _, paired = (out / "compare.md").read_text().partition("## Paired against")
+    assert out / "compare.md" in paths and summary.count("| 5x0.6 |") == 2 and "| 2 |" in summary
+    assert paired.count("| 5x0.6 |") == 1, "the second policy paired seed by seed against the first"
 
 
 def test_a_compiled_sweep_under_ray_gives_the_pool_rows(tmp_path):

@@ -171,8 +171,9 @@ def test_compare_runs_the_clone_and_the_controller_on_the_engine_under_keys_with
     assert main(["compare", "--policies", "reference", text, "--setups", "10x1.2", "--seeds", "0-1",
                  "--time-limit", "60", "--out", str(out), "--workers", "1", "--no-progress",
                  "--engine", "compiled"]) == 0
-    table = (out / "compare.md").read_text()
+    table, _, paired = (out / "compare.md").read_text().partition("## Paired against")
     assert table.count("| 10x1.2 |") == 2 and LEARNED_POLICY in table
+    assert paired.count("| 10x1.2 |") == 1 and LEARNED_POLICY in paired
     with Store(out / "compare.db", read_only=True) as store:
         rows = store.trials()
     learned = [r for r in rows if r["policy"] == LEARNED_POLICY]
