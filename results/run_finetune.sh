@@ -9,6 +9,7 @@
 #   results/run_finetune.sh across        # the (10, 1.8) checkpoint at (10, 2.4)
 #   results/run_finetune.sh curves        # the training curves of the runs made
 #   results/run_finetune.sh generalist 1.8   # the same recipe from the generalist, to 8 M, and its comparison
+#   results/run_finetune.sh clone-best 1.8   # the same from the best-pair clone of (10, 2.4) (also with 2.4)
 # (and the same with 2.4). One process, one torch thread. Training envs use seeds 3000-3015 (no evaluation or
 # cloning run uses them). Resumable: compare reuses the trials in the DB; an interrupted train saves its model
 # (continue with the same options but --resume runs/finetune_10xD/model.zip --bc-model CLONE: the BC target stays
@@ -110,8 +111,29 @@ across)
 curves)
     "$python" -m training.curves runs/finetune_10x* --fine-tuning --out "$out/curves"
     ;;
+clone-best)
+    # session 8: the same recipe, to 8,000,000 agent-decisions (where the BC weight reaches 0), from the clone of the
+    # controller with (10, 2.4)'s best pair (results/run_imitation.sh best-2.4), trained at (10, D); its curves;
+    # then it at (10, 2.4), seeds 0-49, in that clone's comparison DB (results/learning/imitation/best_10x2.4)
+    cbest=models/clone_best_behaviours_10x2.4.zip
+    crun=runs/finetune_clone_best_at$distance
+    "$python" -m training.train_ppo --resume "$cbest" --out "$crun" --robots 10 --distance "$distance" \
+        --action-level behaviours --previous-primitive --schema-params controller --explore along \
+        --engine compiled --reward sparse --seed 3000 --copies 16 --episode-time 3000 \
+        --n-steps 512 --batch-size 4096 --n-epochs 4 --learning-rate 1e-4 --gamma 0.999 --ent-coef 0 \
+        --total-steps 8000000 --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
+        --checkpoint-every 1000000 --no-progress
+    model=models/experiments/finetune_clone_best_10x2.4_at$distance.zip
+    cp "$crun/model.zip" "$model"
+    cp "$crun/train_config.json" "$out/train_config_clone_best_at$distance.json"
+    "$python" -m training.curves "$crun" --fine-tuning --out "$out/curves_clone_best_at$distance"
+    bout=results/learning/imitation/best_10x2.4
+    "$python" -m evaluation compare --policies reference "$(spec "$model")" --setups 10x2.4 --seeds 0-49 \
+        --time-limit 10000 --engine compiled --workers 1 --no-progress --db "$bout/compare.db" \
+        --out "$bout/finetuned_at$distance"
+    ;;
 *)
-    echo "usage: $0 train|compare|checkpoint|confirm|best|across|curves [1.8|2.4] [STEPS]" >&2
+    echo "usage: $0 train|compare|checkpoint|confirm|best|across|curves|generalist|clone-best [1.8|2.4] [STEPS]" >&2
     exit 2
     ;;
 esac

@@ -7,6 +7,7 @@
 #   results/run_imitation.sh generalist-compare  # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-best     # and against each raced setup's confirmed best pair
 #   results/run_imitation.sh best-2.4            # session 8: a clone of the controller with (10, 2.4)'s best pair
+#   results/run_imitation.sh best-2.4-floor      # it with a sampling floor, and why its paths break
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -118,8 +119,23 @@ best-2.4)
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/best_10x2.4/compare.db" --out "$out/best_10x2.4"
     ;;
+best-2.4-floor)
+    # session 8: the same clone with a sampling floor of half its P(c->e) (2^-8: no primitive under it is drawn;
+    # the rule of the floor above, half of the copied pair's P(c->e), fixed before the run), the same seeds and DB;
+    # then why its paths break (env path, seeds 0-5, 6,000 s)
+    best=models/clone_best_behaviours_10x2.4.zip
+    learned="policies.learned.from_file:path=$best,digest=sha256-$(sha256sum "$best" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies reference \
+        "reference:p_explore_to_chain=0.0625,p_chain_to_explore=0.0078125" "$learned" "$learned,min_probability=0.00390625" \
+        --setups 10x2.4 --seeds 0-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
+        --db "$out/best_10x2.4/compare.db" --out "$out/best_10x2.4/floor"
+    for floor in "" ",min_probability=0.00390625"; do
+        .venv/bin/python -m evaluation failures --policy "$learned$floor" --setups 10x2.4 --seeds 0-5 --time-limit 6000 \
+            --out "$out/best_10x2.4/failures${floor:+_floor}" --workers 1
+    done
+    ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor" >&2
     exit 2
     ;;
 esac
