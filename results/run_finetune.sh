@@ -126,7 +126,7 @@ clone-best)
     model=models/experiments/finetune_clone_best_10x2.4_at$distance.zip
     cp "$crun/model.zip" "$model"
     cp "$crun/train_config.json" "$out/train_config_clone_best_at$distance.json"
-    "$python" -m training.curves "$crun" --fine-tuning --out "$out/curves_clone_best_at$distance"
+    "$python" -m training.curves "$crun" --fine-tuning --out "$out/curves_clone_best_at${distance/./_}"
     bout=results/learning/imitation/best_10x2.4
     "$python" -m evaluation compare --policies reference "$(spec "$model")" --setups 10x2.4 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers 1 --no-progress --db "$bout/compare.db" \
