@@ -23,18 +23,22 @@ distance=${2:-1.8}
 run=runs/finetune_10x$distance
 # a sampled learned model's spec, pinned to its file's digest
 spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=0"; }
-case "${1:-}" in
-train)
-    # 16,000,000 agent-decisions: the first 1,600,000 fit the critic only (the actor frozen), the BC weight then
-    # falls from 1 to 0 over 6,400,000; sparse team reward (10 at success, 0.01 per step with a path), gamma 0.999
-    # per control step (a decision is one control step, as the clone's)
-    mkdir -p "$out"
-    "$python" -m training.train_ppo --resume "$clone" --out "$run" --robots 10 --distance "$distance" \
+# the fine-tuning recipe from model $1 into run folder $2, to $3 agent-decisions, at (10, $distance): the first
+# 1,600,000 fit the critic only (the actor frozen), the BC weight then falls from 1 to 0 over 6,400,000; sparse team
+# reward (10 at success, 0.01 per step with a path), gamma 0.999 per control step (a decision is one control step)
+finetune() {
+    "$python" -m training.train_ppo --resume "$1" --out "$2" --robots 10 --distance "$distance" \
         --action-level behaviours --previous-primitive --schema-params controller --explore along \
         --engine compiled --reward sparse --seed 3000 --copies 16 --episode-time 3000 \
         --n-steps 512 --batch-size 4096 --n-epochs 4 --learning-rate 1e-4 --gamma 0.999 --ent-coef 0 \
-        --total-steps 16000000 --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
+        --total-steps "$3" --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
         --checkpoint-every 1000000 --no-progress
+}
+case "${1:-}" in
+train)
+    # 16,000,000 agent-decisions
+    mkdir -p "$out"
+    finetune "$clone" "$run" 16000000
     cp "$run/train_config.json" "$out/train_config_10x$distance.json"
     ;;
 generalist)
@@ -44,12 +48,7 @@ generalist)
     # (10, 2.4), seeds 0-49, into the generalist's comparison DB
     generalist=models/generalist_behaviours.zip
     grun=runs/finetune_generalist_10x$distance
-    "$python" -m training.train_ppo --resume "$generalist" --out "$grun" --robots 10 --distance "$distance" \
-        --action-level behaviours --previous-primitive --schema-params controller --explore along \
-        --engine compiled --reward sparse --seed 3000 --copies 16 --episode-time 3000 \
-        --n-steps 512 --batch-size 4096 --n-epochs 4 --learning-rate 1e-4 --gamma 0.999 --ent-coef 0 \
-        --total-steps 8000000 --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
-        --checkpoint-every 1000000 --no-progress
+    finetune "$generalist" "$grun" 8000000
     model=models/experiments/finetune_generalist_10x$distance.zip
     cp "$grun/model.zip" "$model"
     cp "$grun/train_config.json" "$out/train_config_generalist_10x$distance.json"
@@ -117,12 +116,7 @@ clone-best)
     # then it at (10, 2.4), seeds 0-49, in that clone's comparison DB (results/learning/imitation/best_10x2.4)
     cbest=models/clone_best_behaviours_10x2.4.zip
     crun=runs/finetune_clone_best_at$distance
-    "$python" -m training.train_ppo --resume "$cbest" --out "$crun" --robots 10 --distance "$distance" \
-        --action-level behaviours --previous-primitive --schema-params controller --explore along \
-        --engine compiled --reward sparse --seed 3000 --copies 16 --episode-time 3000 \
-        --n-steps 512 --batch-size 4096 --n-epochs 4 --learning-rate 1e-4 --gamma 0.999 --ent-coef 0 \
-        --total-steps 8000000 --critic-warmup-steps 1600000 --bc-coef 1 --bc-decay-steps 6400000 \
-        --checkpoint-every 1000000 --no-progress
+    finetune "$cbest" "$crun" 8000000
     model=models/experiments/finetune_clone_best_10x2.4_at$distance.zip
     cp "$crun/model.zip" "$model"
     cp "$crun/train_config.json" "$out/train_config_clone_best_at$distance.json"
