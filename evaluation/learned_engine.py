@@ -35,6 +35,7 @@ from evaluation.engine import EngineTrial, SlotRunner
 from evaluation.policies import PolicySpec, make_policy
 from policies.behaviour_kernels import executor_constants, executor_memory, executor_work, forget
 from policies.behaviour_wrapper import EXECUTOR_SEED_STREAM
+from policies.chain_flags import NOT_HOLDING
 from policies.learned import SAMPLING_SEED_STREAM, SCHEMA_PARAMS, LearnedPolicy, file_digest
 from policies.learned_kernels import Network, network_of, new_buffers
 
@@ -86,8 +87,8 @@ def check_fits(spec: PolicySpec, config: chainenv.ChainEnvConfig) -> None:
 
 
 class LearnedRunner(SlotRunner):
-    """Slots of one learned model: its network's arrays, per slot its decisions, draw streams and the primitives'
-    memory."""
+    """Slots of one learned model: its network's arrays, per slot its decisions, draw streams, the chain flags'
+    hold memory and the primitives' memory."""
 
     reports_behaviours = False  # a learned policy reports no behaviours (as on the env path)
 
@@ -99,11 +100,13 @@ class LearnedRunner(SlotRunner):
         n = config.n_robots
         layout = self.world.layout
         settings = np.array([card.action_level == "behaviours", policy.deterministic, policy.min_probability,
-                             card.decision_steps, card.previous_primitive, network.outputs], dtype=np.float64)
+                             card.decision_steps, card.previous_primitive, network.outputs, card.chain_flags,
+                             card.ir_count, card.blobs_per_colour], dtype=np.float64)
         self.net = (network.weights, network.biases, network.layers,
                     np.zeros((size * n, network.input_size), dtype=np.float32), new_buffers(network, size * n))
         self.decide = (settings, np.zeros((size, n), dtype=np.int64), np.zeros((size, n, 6), dtype=np.float32),
-                       np.zeros((size, 4), dtype=np.uint64), np.zeros(size, dtype=np.int64))
+                       np.zeros((size, 4), dtype=np.uint64), np.zeros(size, dtype=np.int64),
+                       np.zeros((size, n), dtype=np.int8))
         self.memory = executor_memory(size, n)
         constants = executor_constants(SCHEMA_PARAMS[card.schema_params], card.explore)
         self.fixed = (layout.front_ir, layout.ir_directions, constants)
@@ -117,9 +120,10 @@ class LearnedRunner(SlotRunner):
         seed = trial.resolved_policy_seed
         self.memory[5][b] = stream_state(seed, EXECUTOR_SEED_STREAM)
         forget(self.memory, b)
-        _, choices, actions, streams, _ = self.decide
+        _, choices, actions, streams, _, hold_states = self.decide
         streams[b] = stream_state(seed, SAMPLING_SEED_STREAM)
         choices[b] = 0
+        hold_states[b] = NOT_HOLDING
         actions[b] = 0.0
         w = self.world
         ek.begin_learned(w.arrays, b, w.params, w.ir_offsets, w.high, w.obs, w.sense, self.meas, self.work[4])

@@ -21,6 +21,7 @@ from gymnasium.spaces import Box
 
 from chainenv.layout import ACTION_LAYOUT, ObservationLayout
 from policies.behaviour_wrapper import EXPLORE_MOTIONS, PRIMITIVE_PARAMS, BehaviourExecutor, Primitive
+from policies.chain_flags import CHAIN_FLAGS, NOT_HOLDING, chain_flags, hold_memory, prey_in_reach
 from policies.params import DEFAULT_PARAMS
 
 ACTION_LEVELS = ("wheels", "behaviours")
@@ -43,6 +44,7 @@ class ModelCard:
     previous_primitive: bool = False  # behaviours: the input ends with a one-hot of the robot's previous primitive
     schema_params: str = "primitives"  # behaviours: the primitives' parameters, a key of SCHEMA_PARAMS
     explore: str = "orbit"  # behaviours: how OUTWARD and HOMEWARD move, one of EXPLORE_MOTIONS
+    chain_flags: bool = False  # behaviours: the input ends with the finished and tail flags (`policies.chain_flags`)
 
     def __post_init__(self) -> None:
         if self.action_level not in ACTION_LEVELS:
@@ -51,8 +53,9 @@ class ModelCard:
             raise ValueError(f"schema_params {self.schema_params!r} is not one of {tuple(SCHEMA_PARAMS)}")
         if self.explore not in EXPLORE_MOTIONS:
             raise ValueError(f"model card explore {self.explore!r} is not one of {EXPLORE_MOTIONS}")
-        if not isinstance(self.previous_primitive, bool):
-            raise ValueError(f"model card previous_primitive = {self.previous_primitive!r} must be a bool")
+        for name in ("previous_primitive", "chain_flags"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"model card {name} = {getattr(self, name)!r} must be a bool")
         for name in ("ir_count", "blobs_per_colour", "decision_steps", "frame_stack"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
@@ -61,11 +64,17 @@ class ModelCard:
             raise ValueError(f"decision_steps = {self.decision_steps!r}, previous_primitive = "
                              f"{self.previous_primitive!r}: only the behaviours level decides less often than every "
                              "control step or reads its previous primitive")
+        if self.chain_flags and (self.action_level != "behaviours" or self.frame_stack != 1):
+            raise ValueError(f"chain_flags with action_level {self.action_level!r} and frame_stack "
+                             f"{self.frame_stack}: the chain flags are for behaviours-level models without a frame "
+                             "stack")
 
     @property
     def input_size(self) -> int:
-        """Length of the model's input: the stacked observations, then the previous primitive's one-hot."""
-        return self.layout.size * self.frame_stack + (len(Primitive) if self.previous_primitive else 0)
+        """Length of the model's input: the stacked observations, the previous primitive's one-hot, the chain
+        flags."""
+        return (self.layout.size * self.frame_stack + (len(Primitive) if self.previous_primitive else 0)
+                + (CHAIN_FLAGS if self.chain_flags else 0))
 
     @property
     def layout(self) -> ObservationLayout:
@@ -74,10 +83,11 @@ class ModelCard:
     @classmethod
     def for_layout(cls, layout: ObservationLayout, action_level: str, decision_steps: int = 1,
                    frame_stack: int = 1, previous_primitive: bool = False,
-                   schema_params: str = "primitives", explore: str = "orbit") -> ModelCard:
+                   schema_params: str = "primitives", explore: str = "orbit",
+                   chain_flags: bool = False) -> ModelCard:
         return cls(action_level=action_level, ir_count=layout.ir_count, blobs_per_colour=layout.blobs_per_colour,
                    decision_steps=decision_steps, frame_stack=frame_stack, previous_primitive=previous_primitive,
-                   schema_params=schema_params, explore=explore)
+                   schema_params=schema_params, explore=explore, chain_flags=chain_flags)
 
 
 def previous_one_hot(previous: np.ndarray) -> np.ndarray:
@@ -111,6 +121,7 @@ class LearnedPolicy:
         self.agents: list[str] = []
         self._steps = 0  # control steps since reset: a behaviours model decides every card.decision_steps
         self._choices: np.ndarray | None = None
+        self._hold_state = np.zeros(0, dtype=np.int8)  # behaviours: `policies.chain_flags.hold_memory` per robot
         self._stacked: Any = None  # SB3 StackedObservations: the last frame_stack decisions' observations
         self._rng = np.random.default_rng()  # a stochastic behaviours policy's draws (seeded by `reset`)
 
@@ -145,12 +156,18 @@ class LearnedPolicy:
             raise ValueError("followed: a wheels-level model follows no colour")
         return self._executor.follow.copy()
 
+    @property
+    def hold_state(self) -> np.ndarray:
+        """(n,) each robot's `policies.chain_flags.hold_memory` state (finished or not while it holds)."""
+        return self._hold_state.copy()
+
     def reset(self, agents: list[str], seed: int | None = None) -> None:
         """Start an episode for `agents`; `seed` fixes the behaviour primitives' random turns and, when the policy
         is stochastic, its sampled primitives."""
         self.agents = list(agents)
         self._steps = 0
         self._choices = None
+        self._hold_state = np.full(len(agents), NOT_HOLDING, dtype=np.int8)
         if self._executor is not None:
             self._executor.reset(len(agents), seed)
             if seed is not None:
@@ -165,6 +182,8 @@ class LearnedPolicy:
                              f"{_describe(self.card.layout)}")
         if self._steps % self.card.decision_steps == 0:
             self._choices = self._decide(self._model_input(obs))
+            if self._executor is not None:
+                self._hold_state = hold_memory(self._hold_state, self._choices, prey_in_reach(obs, self.card.layout))
         actions = self._choices if self._executor is None else self._executor(obs, self._choices)
         self._steps += 1
         return {agent: np.asarray(actions[i], dtype=np.float32) for i, agent in enumerate(self.agents)}
@@ -186,12 +205,14 @@ class LearnedPolicy:
 
     def _model_input(self, obs: np.ndarray) -> np.ndarray:
         """The model's input as in training: the observations, stacked when the card says so, then the previous
-        primitive's one-hot when it says so (`previous_one_hot`; zeros before the episode's first decision)."""
-        stacked = self._stack(obs)
-        if not self.card.previous_primitive:
-            return stacked
-        previous = np.full(len(obs), -1) if self._steps == 0 else self._choices
-        return np.concatenate([stacked, previous_one_hot(previous)], axis=1)
+        primitive's one-hot (`previous_one_hot`; zeros before the episode's first decision) and the chain flags
+        (`policies.chain_flags`) when it says so."""
+        parts = [self._stack(obs)]
+        if self.card.previous_primitive:
+            parts.append(previous_one_hot(np.full(len(obs), -1) if self._steps == 0 else self._choices))
+        if self.card.chain_flags:
+            parts.append(chain_flags(obs, self.card.layout, self._hold_state))
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
     def _stack(self, obs: np.ndarray) -> np.ndarray:
         """The observations stacked like SB3's `VecFrameStack` (zeros before the episode's first decision) when the
@@ -265,7 +286,8 @@ def _check_spaces(model: Any, card: ModelCard) -> None:
     if shape != (card.input_size,):
         raise ValueError(f"the model's observation space has shape {shape}, its card says layout "
                          f"{_describe(card.layout)} x frame_stack {card.frame_stack}"
-                         f"{' + the previous primitive' if card.previous_primitive else ''}")
+                         f"{' + the previous primitive' if card.previous_primitive else ''}"
+                         f"{' + the chain flags' if card.chain_flags else ''}")
     action = model.action_space
     expected = (len(Primitive),) if card.action_level == "behaviours" else (ACTION_LAYOUT.size,)
     size = (int(action.n),) if hasattr(action, "n") else tuple(action.shape)

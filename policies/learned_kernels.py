@@ -3,7 +3,8 @@
 `network_of(model)` takes the actor of an SB3 `ActorCriticPolicy` (the Linear layers of `mlp_extractor.policy_net`
 with Tanh or ReLU between them, then `action_net`) as float32 arrays (`Network`); `forward` runs it over any number of
 input rows in one call; `model_input` builds a robot's input row (its observation, then the one-hot of its previous
-primitive when the card says so, `policies.learned.previous_one_hot`); `choose_primitives` and `wheel_actions`
+primitive and the chain flags when the card says so, `policies.learned.previous_one_hot`,
+`policies.chain_flags`; `update_hold_memory` keeps the flags' memory); `choose_primitives` and `wheel_actions`
 turn a robot's outputs into its decision, as `LearnedPolicy._decide` does: the most likely primitive, or one
 sampled from the robot's stream with primitives less likely than `min_probability` never drawn (the likeliest
 kept); at the wheels level the mean action, clipped to [-1, 1] as SB3's `predict` clips it.
@@ -28,6 +29,11 @@ import numba
 import numpy as np
 
 from chainenv import batch_kernels as bk
+from policies import controller_kernels as ck
+from policies.behaviour_wrapper import Primitive
+from policies.chain_flags import FINISHED_HOLD, HOLDING, NOT_HOLDING
+from policies.controller import PREY_FINISH_DISTANCE
+from policies.schemas import SUCCESSOR_DISTANCE
 
 _fast = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "reassoc"})
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # no division checks, so that loops vectorise
@@ -197,20 +203,57 @@ def new_buffers(network: Network, rows: int) -> np.ndarray:
     return np.zeros((2, rows * network.widest), dtype=np.float32)
 
 
+HOLD = int(Primitive.HOLD)
+N_PRIMITIVES = len(Primitive)
+
+
 @_inline
-def model_input(obs: np.ndarray, previous: np.ndarray, started: bool, with_previous: bool, inputs: np.ndarray,
-                row: int) -> None:
+def model_input(obs: np.ndarray, previous: np.ndarray, started: bool, with_previous: bool, hold_state: np.ndarray,
+                with_flags: bool, ir_count: int, k: int, inputs: np.ndarray, row: int) -> None:
     """Rows row.. of `inputs`: each robot's observation, then (`with_previous`) the one-hot of its previous primitive,
-    zeros before the episode's first decision (`LearnedPolicy._model_input`)."""
+    zeros before the episode's first decision, then (`with_flags`) the chain flags from its `hold_state` and its
+    observation of ir_count IR values and k blobs per colour (`LearnedPolicy._model_input`)."""
     size = obs.shape[1]
     for i in range(obs.shape[0]):
         for f in range(size):
             inputs[row + i, f] = obs[i, f]
+        column = size
         if with_previous:
-            for f in range(size, inputs.shape[1]):
-                inputs[row + i, f] = 0.0
+            for f in range(N_PRIMITIVES):
+                inputs[row + i, column + f] = 0.0
             if started:
-                inputs[row + i, size + previous[i]] = 1.0
+                inputs[row + i, column + previous[i]] = 1.0
+            column += N_PRIMITIVES
+        if with_flags:
+            inputs[row + i, column] = 1.0 if hold_state[i] == FINISHED_HOLD else 0.0
+            inputs[row + i, column + 1] = 1.0 if _tail(obs, i, ir_count, k) else 0.0
+
+
+@_inline
+def _tail(obs: np.ndarray, i: int, ir_count: int, k: int) -> bool:
+    """`policies.chain_flags.tail_test` for robot i."""
+    start = ir_count + ck.N_COLOURS * k * ck.BLOB_FIELDS
+    own = 0
+    for led in range(1, ck.N_LEDS):
+        if obs[i, start + led] > obs[i, start + own]:
+            own = led
+    if own == 0:
+        return False
+    follow = ck._previous_led(own)
+    return (ck._sees(obs, i, ir_count, k, follow)
+            and not ck._distance_to(obs, i, ir_count, k, ck._next_led(own)) < SUCCESSOR_DISTANCE)
+
+
+@_inline
+def update_hold_memory(obs: np.ndarray, choices: np.ndarray, ir_count: int, k: int, hold_state: np.ndarray) -> None:
+    """hold_state (n,) after a decision: `policies.chain_flags.hold_memory` with the prey in reach as
+    `prey_in_reach` sees it."""
+    for i in range(choices.shape[0]):
+        if choices[i] != HOLD:
+            hold_state[i] = NOT_HOLDING
+        elif hold_state[i] == NOT_HOLDING:
+            near = ck._distance_to(obs, i, ir_count, k, ck.RED) < PREY_FINISH_DISTANCE
+            hold_state[i] = FINISHED_HOLD if near else HOLDING
 
 
 @_inline

@@ -8,6 +8,7 @@
 #   results/run_imitation.sh generalist-best     # and against each raced setup's confirmed best pair
 #   results/run_imitation.sh best-2.4            # session 8: a clone of the controller with (10, 2.4)'s best pair
 #   results/run_imitation.sh best-2.4-floor      # it with a sampling floor, and why its paths break
+#   results/run_imitation.sh best-2.4-flags      # session 9: the same recipe with the chain flags in the input
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -134,8 +135,24 @@ best-2.4-floor)
             --out "$out/best_10x2.4/failures${floor:+_floor}" --workers 1
     done
     ;;
+best-2.4-flags)
+    # session 9: the best-2.4 recipe with the chain flags in the input (--memory previous+flags: whether a robot's
+    # HOLD began at the prey, the controller's Finished, and the controller's tail test; policies/chain_flags.py),
+    # then it and the two controllers on seeds 0-49, a DB of its own (the code digest changed)
+    flags=models/clone_flags_behaviours_10x2.4.zip
+    .venv/bin/python -m training.imitation --out runs/clone_flags_10x2.4 --setups 10x2.4 --pair 0.0625 0.0078125 \
+        --memory previous+flags
+    cp runs/clone_flags_10x2.4/model.zip "$flags"
+    mkdir -p "$out/flags_10x2.4"
+    cp runs/clone_flags_10x2.4/imitation.json "$out/flags_10x2.4/clone_flags_training.json"
+    learned="policies.learned.from_file:path=$flags,digest=sha256-$(sha256sum "$flags" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies reference \
+        "reference:p_explore_to_chain=0.0625,p_chain_to_explore=0.0078125" "$learned" --setups 10x2.4 --seeds 0-49 \
+        --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+        --db "$out/flags_10x2.4/compare.db" --out "$out/flags_10x2.4"
+    ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags" >&2
     exit 2
     ;;
 esac

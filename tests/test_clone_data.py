@@ -82,6 +82,10 @@ def test_sync_puts_the_controller_in_the_state_of_the_learners_previous_primitiv
     assert controller.behaviour.tolist() == [SEARCH, FINISHED, EXPLORE, CHAIN, CHAIN, EXPLORE]
     assert controller.homeward.tolist() == [False, False, True, False, False, False]
     assert controller.follow.tolist() == [2, 3, 1, 2, 1, 2]  # -1 and an executor colour of 0 keep the controller's
+    # a learner that reads the chain flags says which of its HOLDs are finished (hold_memory state 2)
+    sync_controller(controller, previous, follow=np.array([2, 3, 1, 2, 3, 0]),
+                    hold_state=np.array([0, 1, 0, 2, 0, 0], dtype=np.int8))
+    assert controller.behaviour.tolist() == [SEARCH, CHAIN, EXPLORE, FINISHED, CHAIN, EXPLORE]
 
 
 def test_learner_driven_recording_is_labelled_from_the_learners_state_and_saves_round_trip(tmp_path):

@@ -70,7 +70,7 @@ def test_the_compiled_decisions_are_the_learned_policys():
     for step in range(400):
         obs = np.stack([observations[a] for a in env.possible_agents])
         previous = np.zeros(10, dtype=np.int64) if policy.choices is None else policy.choices
-        lk.model_input(obs, previous, step > 0, True, inputs, 0)
+        lk.model_input(obs, previous, step > 0, True, np.zeros(10, dtype=np.int8), False, 15, 4, inputs, 0)
         np.testing.assert_array_equal(inputs, policy._model_input(obs))
         logits = lk.forward(inputs, 10, network.weights, network.biases, network.layers, buffers)
         with torch.no_grad():

@@ -85,6 +85,11 @@ def test_a_card_refuses_decision_steps_for_the_wheels_level():
         ModelCard("wheels", 15, 4, decision_steps=8)
     with pytest.raises(ValueError, match="decision_steps"):
         ModelCard("behaviours", 15, 4, decision_steps=0)
+    with pytest.raises(ValueError, match="chain_flags with action_level 'wheels'"):
+        ModelCard("wheels", 15, 4, chain_flags=True)
+    with pytest.raises(ValueError, match="chain_flags = 1 must be a bool"):
+        ModelCard("behaviours", 15, 4, chain_flags=1)
+    assert ModelCard("behaviours", 15, 4, previous_primitive=True, chain_flags=True).input_size == 83 + 5 + 2
 
 
 def test_a_frame_stacked_model_sees_the_same_stacked_input_as_in_training(tmp_path):

@@ -26,6 +26,9 @@ their own rule (HOLD takes the nearest chain colour when it starts, the controll
   labels every step. Before each step the shadow is put in the state the learner's previous primitive stands for
   (`sync_controller`), with the colour the executor follows, so that its label is what the controller would decide
   from where the learner actually is -- the correction DAgger needs, not the controller's own diverging plan.
+
+Each row also keeps the robot's `policies.chain_flags.hold_memory` state as a policy driving those choices would
+hold it (`Demonstrations.hold_state`), for a model whose input ends with the chain flags.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ import chainenv
 from chainenv.layout import BLOB_VALID, Led
 from policies.behaviour_wrapper import Primitive
 from policies.atomic import atomic_path
+from policies.chain_flags import FINISHED_HOLD, NOT_HOLDING, hold_memory, prey_in_reach
 from policies.controller import CHAIN, EXPLORE, FINISHED, SEARCH, ChainController
 from policies.learned import LearnedPolicy
 from policies.paper_pair import PAPER_PAIR
@@ -54,16 +58,22 @@ def primitive_labels(behaviour: np.ndarray, homeward: np.ndarray, sees_prey: np.
     return labels
 
 
-def sync_controller(controller: ChainController, previous: np.ndarray, follow: np.ndarray) -> None:
+def sync_controller(controller: ChainController, previous: np.ndarray, follow: np.ndarray,
+                    hold_state: np.ndarray | None = None) -> None:
     """Put the controller in the state that each robot's previous primitive stands for (DAgger's labeller), with
     `follow` (the executor's colours; 0 = none yet, which keeps the controller's). A HOLD robot that the controller
-    has as finished stays finished; -1 (no previous primitive) changes nothing."""
+    has as finished stays finished, unless `hold_state` (the learner's `hold_memory`, for a model that reads the
+    chain flags) says which HOLDs are finished and which are chain members; -1 (no previous primitive) changes
+    nothing."""
     searching = previous == Primitive.SEARCH
     exploring = np.isin(previous, (Primitive.OUTWARD, Primitive.APPROACH_PREY, Primitive.HOMEWARD))
     holding = (previous == Primitive.HOLD) & ~np.isin(controller.behaviour, (CHAIN, FINISHED))
     controller.behaviour[searching] = SEARCH
     controller.behaviour[exploring] = EXPLORE
     controller.behaviour[holding] = CHAIN
+    if hold_state is not None:
+        held = previous == Primitive.HOLD
+        controller.behaviour[held] = np.where(hold_state[held] == FINISHED_HOLD, FINISHED, CHAIN)
     controller.homeward[exploring] = previous[exploring] == Primitive.HOMEWARD
     known = (previous >= 0) & (follow != Led.OFF)
     controller.follow[known] = follow[known]
@@ -76,6 +86,7 @@ class Demonstrations:
     observations: np.ndarray  # (m, layout.size) float32
     previous: np.ndarray  # (m,) int64: the primitive the robot executed the step before; -1 at an episode's start
     primitives: np.ndarray  # (m,) int64: the controller's label (`primitive_labels`)
+    hold_state: np.ndarray  # (m,) int8: the robot's `chain_flags.hold_memory` state before the row's decision
     wheels: np.ndarray  # (m, 6) float32: the controller's own action (wheel speeds, LED scores)
     episode: np.ndarray  # (m,) int64: index of the recorded episode, for splits that keep episodes apart
 
@@ -133,23 +144,27 @@ def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learn
     if learner is not None:
         learner.reset(agents, seed=policy_seed)
     previous = np.full(len(agents), -1, dtype=np.int64)
+    hold_state = np.full(len(agents), NOT_HOLDING, dtype=np.int8)  # as a policy making the `previous` choices keeps it
+    reads_flags = learner is not None and learner.card.chain_flags
     prey_seen = env.layout.blobs("red").start + BLOB_VALID  # the nearest red blob's valid flag
-    rows: dict[str, list[np.ndarray]] = {"observations": [], "previous": [], "primitives": [], "wheels": []}
+    rows: dict[str, list[np.ndarray]] = {"observations": [], "previous": [], "primitives": [], "hold_state": [],
+                                         "wheels": []}
     for _ in range(steps_for(time_limit, env.config.control_dt)):
         obs = np.stack([observations[a] for a in agents])
         if learner is not None:
-            sync_controller(controller, previous, learner.followed)
+            sync_controller(controller, previous, learner.followed, hold_state if reads_flags else None)
         own = controller.act(observations)
         wheels = np.stack([own[a] for a in agents])
         labels = primitive_labels(controller.behaviour, controller.homeward, obs[:, prey_seen] > 0.5)
         for name, value in (("observations", obs), ("previous", previous), ("primitives", labels),
-                            ("wheels", wheels)):
+                            ("hold_state", hold_state), ("wheels", wheels)):
             rows[name].append(value)
         if learner is None:
             actions, previous = own, labels
         else:
             actions = learner.act(observations)
             previous = np.asarray(learner.choices, dtype=np.int64).copy()
+        hold_state = hold_memory(hold_state, previous, prey_in_reach(obs, env.layout))
         observations, _, terminations, truncations, _ = env.step(actions)
         if any(terminations.values()) or any(truncations.values()):
             break

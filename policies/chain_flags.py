@@ -1,0 +1,55 @@
+"""Two flags a behaviours-level model's input may end with (`ModelCard.chain_flags`): what the reference controller
+knows of a chain member that the previous primitive alone does not say.
+
+- **finished**: the robot's HOLD began with the prey in reach (seen nearer than `PREY_FINISH_DISTANCE`), the
+  controller's Finished state, which `Primitive.HOLD` shares with Chain. A memory, kept by `hold_memory` from the
+  robot's own choices and observations.
+- **tail**: the controller's tail test on the observation alone: the robot shows a chain colour, sees the colour
+  before it (its previous neighbour) and no successor within `SUCCESSOR_DISTANCE`. Only a tail leaves a chain with
+  P(c->e); a member with a successor never does (`ChainController._chain_transitions`).
+
+The controller's clones spread their probability of leaving HOLD over members that the controller never lets go,
+and most of it over finished robots (docs/learning.md); these flags give the network the distinction to learn.
+`policies.learned_kernels` has the compiled twins (tests/test_learned_engine.py binds them).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chainenv.layout import ObservationLayout
+from policies import schemas
+from policies.behaviour_wrapper import Primitive
+from policies.controller import PREY_FINISH_DISTANCE, previous_led
+from policies.perception import RED, Perception
+
+CHAIN_FLAGS = 2  # input values: finished, tail
+NOT_HOLDING, HOLDING, FINISHED_HOLD = 0, 1, 2  # `hold_memory`'s states
+
+
+def prey_in_reach(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
+    """(n,) bool: the robot sees the prey nearer than PREY_FINISH_DISTANCE (the controller's Explore -> Finished)."""
+    p = Perception.from_observations(obs, layout)
+    return p.seen[:, RED] & (p.distance[:, RED] < PREY_FINISH_DISTANCE)
+
+
+def hold_memory(state: np.ndarray, choices: np.ndarray, prey_near: np.ndarray) -> np.ndarray:
+    """(n,) int8 memory after a decision: NOT_HOLDING unless the robot chose HOLD; a HOLD that begins is
+    FINISHED_HOLD where the prey was in reach when it was chosen, else HOLDING; a HOLD that goes on keeps its state."""
+    holding = np.asarray(choices) == Primitive.HOLD
+    began = np.where(prey_near, FINISHED_HOLD, HOLDING)
+    return np.where(holding, np.where(state > NOT_HOLDING, state, began), NOT_HOLDING).astype(np.int8)
+
+
+def tail_test(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
+    """(n,) bool: the robot shows a chain colour, sees its previous neighbour's colour and no successor."""
+    own = layout.led_of(obs)
+    lit = own > 0
+    p = Perception.from_observations(obs, layout)
+    follow = np.where(lit, previous_led(np.maximum(own, 1)), 1)
+    return lit & p.sees(follow) & ~schemas.has_successor(p, follow)
+
+
+def chain_flags(obs: np.ndarray, layout: ObservationLayout, state: np.ndarray) -> np.ndarray:
+    """(n, CHAIN_FLAGS) float32: finished (from the memory `state`), tail (from the observation)."""
+    return np.stack([state == FINISHED_HOLD, tail_test(obs, layout)], axis=1).astype(np.float32)
