@@ -246,7 +246,8 @@ def _build_learned(digest: int) -> None:
 
         net: the `learned_kernels.Network` arrays (weights, biases, layers), its inputs (B x n, input size) and
         `new_buffers`; decide: settings (behaviours level, deterministic, min_probability, decision_steps, previous
-        primitive in the input, number of outputs, chain flags in the input, IR count, blobs per colour), per slot
+        primitive in the input, number of outputs, chain flags in the input, IR count, blobs per colour, leave
+        tests in the input), per slot
         the primitives (B, n), the wheel actions (B, n, 6) float32, the sampling streams (B, 4), its first input
         row (B,) and the chain flags' hold memory (B, n) int8; memory and fixed: the primitives'
         (`behaviour_kernels.executor_memory`; front IR, IR directions, constants); work: `executor_work`'s arrays,
@@ -257,7 +258,7 @@ def _build_learned(digest: int) -> None:
         settings, choices, held, streams, first_row, hold_states = decide
         behaviours, deterministic, floor = settings[0] > 0.0, settings[1] > 0.0, settings[2]
         every, with_previous, n_actions = int(settings[3]), settings[4] > 0.0, int(settings[5])
-        with_flags, ir_count, k = settings[6] > 0.0, int(settings[7]), int(settings[8])
+        with_flags, ir_count, k, with_tests = settings[6] > 0.0, int(settings[7]), int(settings[8]), settings[9] > 0.0
         actions, wheels, no_behaviours, draws, probabilities = work[2], work[3], work[4], work[5], work[6]
         n = obs.shape[1]
         for _ in range(n_steps):
@@ -266,7 +267,7 @@ def _build_learned(digest: int) -> None:
                 first_row[b] = -1
                 if status[b] == RUNNING and w[14][b] % every == 0:
                     lk.model_input(obs[b], choices[b], w[14][b] > 0, with_previous, hold_states[b], with_flags,
-                                   ir_count, k, inputs, rows)
+                                   with_tests, ir_count, k, inputs, rows)
                     first_row[b] = rows
                     rows += n
             out = lk.forward(inputs, rows, weights, biases, layers, buffers)

@@ -101,7 +101,7 @@ class LearnedRunner(SlotRunner):
         layout = self.world.layout
         settings = np.array([card.action_level == "behaviours", policy.deterministic, policy.min_probability,
                              card.decision_steps, card.previous_primitive, network.outputs, card.chain_flags,
-                             card.ir_count, card.blobs_per_colour], dtype=np.float64)
+                             card.ir_count, card.blobs_per_colour, card.leave_tests], dtype=np.float64)
         self.net = (network.weights, network.biases, network.layers,
                     np.zeros((size * n, network.input_size), dtype=np.float32), new_buffers(network, size * n))
         self.decide = (settings, np.zeros((size, n), dtype=np.int64), np.zeros((size, n, 6), dtype=np.float32),

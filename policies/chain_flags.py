@@ -1,5 +1,5 @@
-"""Two flags a behaviours-level model's input may end with (`ModelCard.chain_flags`): what the reference controller
-knows of a chain member that the previous primitive alone does not say.
+"""Flags a behaviours-level model's input may end with: what the reference controller knows of a chain member that
+the previous primitive alone does not say. Two groups: the chain flags (`ModelCard.chain_flags`),
 
 - **finished**: the robot's HOLD began with the prey in reach (seen nearer than `PREY_FINISH_DISTANCE`), the
   controller's Finished state, which `Primitive.HOLD` shares with Chain. A memory, kept by `hold_memory` from the
@@ -7,6 +7,14 @@ knows of a chain member that the previous primitive alone does not say.
 - **tail**: the controller's tail test on the observation alone: the robot shows a chain colour, sees the colour
   before it (its previous neighbour) and no successor within `SUCCESSOR_DISTANCE`. Only a tail leaves a chain with
   P(c->e); a member with a successor never does (`ChainController._chain_transitions`).
+
+and the leave tests (`ModelCard.leave_tests`), the controller's two other reasons for a member to leave, also read
+from the observation alone:
+
+- **previous lost**: the robot shows a chain colour and does not see the colour before it (Chain -> Search, and a
+  finished robot's only way out);
+- **folded**: it sees the previous neighbour and a successor within FOLDED of each other in bearing (a chain member
+  folded back on its chain leaves for search; a finished robot does not).
 
 The controller's clones spread their probability of leaving HOLD over members that the controller never lets go,
 and most of it over finished robots (docs/learning.md); these flags give the network the distinction to learn.
@@ -17,13 +25,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from chainenv.layout import ObservationLayout
+from chainenv.layout import ObservationLayout, next_led
 from policies import schemas
 from policies.behaviour_wrapper import Primitive
-from policies.controller import PREY_FINISH_DISTANCE, previous_led
+from policies.controller import FOLDED, PREY_FINISH_DISTANCE, previous_led
 from policies.perception import RED, Perception
 
 CHAIN_FLAGS = 2  # input values: finished, tail
+LEAVE_TESTS = 2  # input values: previous lost, folded
+COS_FOLDED = float(np.cos(FOLDED))  # as the controller compares it
 NOT_HOLDING, HOLDING, FINISHED_HOLD = 0, 1, 2  # `hold_memory`'s states
 
 
@@ -41,13 +51,27 @@ def hold_memory(state: np.ndarray, choices: np.ndarray, prey_near: np.ndarray) -
     return np.where(holding, np.where(state > NOT_HOLDING, state, began), NOT_HOLDING).astype(np.int8)
 
 
-def tail_test(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
-    """(n,) bool: the robot shows a chain colour, sees its previous neighbour's colour and no successor."""
+def _as_member(obs: np.ndarray, layout: ObservationLayout) -> tuple[np.ndarray, Perception, np.ndarray]:
+    """(n,) the robot shows a chain colour, its perception, (n,) the colour before its own (1 where unlit)."""
     own = layout.led_of(obs)
     lit = own > 0
-    p = Perception.from_observations(obs, layout)
-    follow = np.where(lit, previous_led(np.maximum(own, 1)), 1)
+    return lit, Perception.from_observations(obs, layout), np.where(lit, previous_led(np.maximum(own, 1)), 1)
+
+
+def tail_test(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
+    """(n,) bool: the robot shows a chain colour, sees its previous neighbour's colour and no successor."""
+    lit, p, follow = _as_member(obs, layout)
     return lit & p.sees(follow) & ~schemas.has_successor(p, follow)
+
+
+def leave_tests(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
+    """(n, LEAVE_TESTS) float32: previous lost, folded (the controller's tests with the colour before the robot's
+    own)."""
+    lit, p, follow = _as_member(obs, layout)
+    seen = p.sees(follow)
+    bend = np.sum(p.toward(follow) * p.toward(next_led(next_led(follow))), axis=1)
+    folded = lit & seen & schemas.has_successor(p, follow) & (bend > COS_FOLDED)
+    return np.stack([lit & ~seen, folded], axis=1).astype(np.float32)
 
 
 def chain_flags(obs: np.ndarray, layout: ObservationLayout, state: np.ndarray) -> np.ndarray:

@@ -21,7 +21,8 @@ from gymnasium.spaces import Box
 
 from chainenv.layout import ACTION_LAYOUT, ObservationLayout
 from policies.behaviour_wrapper import EXPLORE_MOTIONS, PRIMITIVE_PARAMS, BehaviourExecutor, Primitive
-from policies.chain_flags import CHAIN_FLAGS, NOT_HOLDING, chain_flags, hold_memory, prey_in_reach
+from policies.chain_flags import (CHAIN_FLAGS, LEAVE_TESTS, NOT_HOLDING, chain_flags, hold_memory, leave_tests,
+                                  prey_in_reach)
 from policies.params import DEFAULT_PARAMS
 
 ACTION_LEVELS = ("wheels", "behaviours")
@@ -45,6 +46,7 @@ class ModelCard:
     schema_params: str = "primitives"  # behaviours: the primitives' parameters, a key of SCHEMA_PARAMS
     explore: str = "orbit"  # behaviours: how OUTWARD and HOMEWARD move, one of EXPLORE_MOTIONS
     chain_flags: bool = False  # behaviours: the input ends with the finished and tail flags (`policies.chain_flags`)
+    leave_tests: bool = False  # behaviours: then with the previous-lost and folded tests (`policies.chain_flags`)
 
     def __post_init__(self) -> None:
         if self.action_level not in ACTION_LEVELS:
@@ -53,7 +55,7 @@ class ModelCard:
             raise ValueError(f"schema_params {self.schema_params!r} is not one of {tuple(SCHEMA_PARAMS)}")
         if self.explore not in EXPLORE_MOTIONS:
             raise ValueError(f"model card explore {self.explore!r} is not one of {EXPLORE_MOTIONS}")
-        for name in ("previous_primitive", "chain_flags"):
+        for name in ("previous_primitive", "chain_flags", "leave_tests"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"model card {name} = {getattr(self, name)!r} must be a bool")
         for name in ("ir_count", "blobs_per_colour", "decision_steps", "frame_stack"):
@@ -64,17 +66,18 @@ class ModelCard:
             raise ValueError(f"decision_steps = {self.decision_steps!r}, previous_primitive = "
                              f"{self.previous_primitive!r}: only the behaviours level decides less often than every "
                              "control step or reads its previous primitive")
-        if self.chain_flags and (self.action_level != "behaviours" or self.frame_stack != 1):
-            raise ValueError(f"chain_flags with action_level {self.action_level!r} and frame_stack "
-                             f"{self.frame_stack}: the chain flags are for behaviours-level models without a frame "
-                             "stack")
+        for name in ("chain_flags", "leave_tests"):
+            if getattr(self, name) and (self.action_level != "behaviours" or self.frame_stack != 1):
+                raise ValueError(f"{name} with action_level {self.action_level!r} and frame_stack "
+                                 f"{self.frame_stack}: the chain flags and leave tests are for behaviours-level "
+                                 "models without a frame stack")
 
     @property
     def input_size(self) -> int:
         """Length of the model's input: the stacked observations, the previous primitive's one-hot, the chain
-        flags."""
+        flags, the leave tests."""
         return (self.layout.size * self.frame_stack + (len(Primitive) if self.previous_primitive else 0)
-                + (CHAIN_FLAGS if self.chain_flags else 0))
+                + (CHAIN_FLAGS if self.chain_flags else 0) + (LEAVE_TESTS if self.leave_tests else 0))
 
     @property
     def layout(self) -> ObservationLayout:
@@ -84,10 +87,10 @@ class ModelCard:
     def for_layout(cls, layout: ObservationLayout, action_level: str, decision_steps: int = 1,
                    frame_stack: int = 1, previous_primitive: bool = False,
                    schema_params: str = "primitives", explore: str = "orbit",
-                   chain_flags: bool = False) -> ModelCard:
+                   chain_flags: bool = False, leave_tests: bool = False) -> ModelCard:
         return cls(action_level=action_level, ir_count=layout.ir_count, blobs_per_colour=layout.blobs_per_colour,
                    decision_steps=decision_steps, frame_stack=frame_stack, previous_primitive=previous_primitive,
-                   schema_params=schema_params, explore=explore, chain_flags=chain_flags)
+                   schema_params=schema_params, explore=explore, chain_flags=chain_flags, leave_tests=leave_tests)
 
 
 def previous_one_hot(previous: np.ndarray) -> np.ndarray:
@@ -205,13 +208,15 @@ class LearnedPolicy:
 
     def _model_input(self, obs: np.ndarray) -> np.ndarray:
         """The model's input as in training: the observations, stacked when the card says so, then the previous
-        primitive's one-hot (`previous_one_hot`; zeros before the episode's first decision) and the chain flags
-        (`policies.chain_flags`) when it says so."""
+        primitive's one-hot (`previous_one_hot`; zeros before the episode's first decision), the chain flags and
+        the leave tests (`policies.chain_flags`) when it says so."""
         parts = [self._stack(obs)]
         if self.card.previous_primitive:
             parts.append(previous_one_hot(np.full(len(obs), -1) if self._steps == 0 else self._choices))
         if self.card.chain_flags:
             parts.append(chain_flags(obs, self.card.layout, self._hold_state))
+        if self.card.leave_tests:
+            parts.append(leave_tests(obs, self.card.layout))
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
     def _stack(self, obs: np.ndarray) -> np.ndarray:
@@ -287,7 +292,8 @@ def _check_spaces(model: Any, card: ModelCard) -> None:
         raise ValueError(f"the model's observation space has shape {shape}, its card says layout "
                          f"{_describe(card.layout)} x frame_stack {card.frame_stack}"
                          f"{' + the previous primitive' if card.previous_primitive else ''}"
-                         f"{' + the chain flags' if card.chain_flags else ''}")
+                         f"{' + the chain flags' if card.chain_flags else ''}"
+                         f"{' + the leave tests' if card.leave_tests else ''}")
     action = model.action_space
     expected = (len(Primitive),) if card.action_level == "behaviours" else (ACTION_LAYOUT.size,)
     size = (int(action.n),) if hasattr(action, "n") else tuple(action.shape)

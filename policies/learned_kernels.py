@@ -31,7 +31,7 @@ import numpy as np
 from chainenv import batch_kernels as bk
 from policies import controller_kernels as ck
 from policies.behaviour_wrapper import Primitive
-from policies.chain_flags import FINISHED_HOLD, HOLDING, NOT_HOLDING
+from policies.chain_flags import CHAIN_FLAGS, COS_FOLDED, FINISHED_HOLD, HOLDING, NOT_HOLDING
 from policies.controller import PREY_FINISH_DISTANCE
 from policies.schemas import SUCCESSOR_DISTANCE
 
@@ -209,10 +209,11 @@ N_PRIMITIVES = len(Primitive)
 
 @_inline
 def model_input(obs: np.ndarray, previous: np.ndarray, started: bool, with_previous: bool, hold_state: np.ndarray,
-                with_flags: bool, ir_count: int, k: int, inputs: np.ndarray, row: int) -> None:
+                with_flags: bool, with_tests: bool, ir_count: int, k: int, inputs: np.ndarray, row: int) -> None:
     """Rows row.. of `inputs`: each robot's observation, then (`with_previous`) the one-hot of its previous primitive,
     zeros before the episode's first decision, then (`with_flags`) the chain flags from its `hold_state` and its
-    observation of ir_count IR values and k blobs per colour (`LearnedPolicy._model_input`)."""
+    observation of ir_count IR values and k blobs per colour, then (`with_tests`) the leave tests
+    (`LearnedPolicy._model_input`)."""
     size = obs.shape[1]
     for i in range(obs.shape[0]):
         for f in range(size):
@@ -224,24 +225,31 @@ def model_input(obs: np.ndarray, previous: np.ndarray, started: bool, with_previ
             if started:
                 inputs[row + i, column + previous[i]] = 1.0
             column += N_PRIMITIVES
+        own = _own_led(obs, i, ir_count, k)
+        follow = ck._previous_led(own)
+        seen = own > 0 and ck._sees(obs, i, ir_count, k, follow)
+        successor = ck._distance_to(obs, i, ir_count, k, ck._next_led(own)) < SUCCESSOR_DISTANCE
         if with_flags:
             inputs[row + i, column] = 1.0 if hold_state[i] == FINISHED_HOLD else 0.0
-            inputs[row + i, column + 1] = 1.0 if _tail(obs, i, ir_count, k) else 0.0
+            inputs[row + i, column + 1] = 1.0 if seen and not successor else 0.0
+            column += CHAIN_FLAGS
+        if with_tests:
+            ahead = ck._next_led(own)
+            bend = (ck._nearest(obs, i, ir_count, k, follow, 0) * ck._nearest(obs, i, ir_count, k, ahead, 0)
+                    + ck._nearest(obs, i, ir_count, k, follow, 1) * ck._nearest(obs, i, ir_count, k, ahead, 1))
+            inputs[row + i, column] = 1.0 if own > 0 and not seen else 0.0
+            inputs[row + i, column + 1] = 1.0 if seen and successor and bend > COS_FOLDED else 0.0
 
 
 @_inline
-def _tail(obs: np.ndarray, i: int, ir_count: int, k: int) -> bool:
-    """`policies.chain_flags.tail_test` for robot i."""
+def _own_led(obs: np.ndarray, i: int, ir_count: int, k: int) -> int:
+    """The LED robot i's observation says it shows (`ObservationLayout.led_of`)."""
     start = ir_count + ck.N_COLOURS * k * ck.BLOB_FIELDS
     own = 0
     for led in range(1, ck.N_LEDS):
         if obs[i, start + led] > obs[i, start + own]:
             own = led
-    if own == 0:
-        return False
-    follow = ck._previous_led(own)
-    return (ck._sees(obs, i, ir_count, k, follow)
-            and not ck._distance_to(obs, i, ir_count, k, ck._next_led(own)) < SUCCESSOR_DISTANCE)
+    return own
 
 
 @_inline

@@ -12,9 +12,9 @@ from chainenv.layout import Led, next_led
 from policies import learned_kernels as lk
 from policies import schemas
 from policies.behaviour_wrapper import Primitive
-from policies.chain_flags import FINISHED_HOLD, HOLDING, NOT_HOLDING, chain_flags, hold_memory, prey_in_reach, \
-    tail_test
-from policies.controller import CHAIN, FINISHED, ChainController
+from policies.chain_flags import (FINISHED_HOLD, HOLDING, NOT_HOLDING, chain_flags, hold_memory, leave_tests,
+                                  prey_in_reach, tail_test)
+from policies.controller import CHAIN, FINISHED, FOLDED, ChainController
 from policies.perception import Perception
 from policies.protocol import default_policy_seed
 from training.clone_data import primitive_labels, record
@@ -54,6 +54,10 @@ def test_the_finished_memory_is_the_controllers_finished_state_and_the_tail_flag
             p = Perception.from_observations(obs, layout)
             controller_tail = p.sees(follow) & ~schemas.has_successor(p, follow)
             np.testing.assert_array_equal(tail_test(obs, layout)[shown], controller_tail[shown])
+            bend = np.sum(p.toward(follow) * p.toward(next_led(next_led(follow))), axis=1)
+            controller_folded = p.sees(follow) & schemas.has_successor(p, follow) & (bend > np.cos(FOLDED))
+            np.testing.assert_array_equal(leave_tests(obs, layout)[shown],
+                                          np.stack([~p.sees(follow), controller_folded], axis=1)[shown])
             members += int(shown.sum())
             tails += int((shown & controller_tail).sum())
     assert finished_seen > 0 and members > tails > 0  # both flags were on and off
@@ -72,6 +76,20 @@ def test_the_tail_flag_needs_a_lit_led_the_previous_colour_and_no_successor():
     assert tail_test(obs, layout).tolist() == [True, False, False, False]
     assert chain_flags(obs, layout, np.array([2, 1, 0, 0], dtype=np.int8)).tolist() == [
         [1.0, 1.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
+
+
+def test_the_leave_tests_say_previous_lost_and_folded_from_the_bearings():
+    layout = chainenv.parallel_env().layout
+    obs = np.zeros((4, layout.size), dtype=np.float32)
+    blue, yellow = layout.blobs("blue").start, layout.blobs("yellow").start
+    obs[:, layout.own_led.start + Led.GREEN] = 1.0  # green members: blue before them, yellow after
+    for robot, seen, successor_degrees in ((0, True, 30.0), (1, True, 120.0), (2, False, 30.0), (3, True, None)):
+        if seen:
+            obs[robot, blue:blue + 4] = (1.0, 0.0, 0.3, 1.0)  # cos, sin, distance, valid: straight ahead
+        if successor_degrees is not None:
+            angle = np.radians(successor_degrees)
+            obs[robot, yellow:yellow + 4] = (np.cos(angle), np.sin(angle), 0.3, 1.0)
+    assert leave_tests(obs, layout).tolist() == [[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]
 
 
 def test_the_hold_memory_begins_with_a_hold_keeps_while_it_lasts_and_ends_with_it():
@@ -96,16 +114,16 @@ def test_the_compiled_inputs_and_memory_are_the_numpy_ones(seed):
     data = record(10, 0.6, [seed], 200.0)
     layout = chainenv.parallel_env().layout
     card = ModelCard.for_layout(layout, "behaviours", previous_primitive=True, schema_params="controller",
-                                chain_flags=True)
+                                chain_flags=True, leave_tests=True)
     expected = features(data, card, 10)
-    assert expected[:, -2].any() and expected[:, -1].any()
+    assert expected[:, -4:].any(axis=0).sum() >= 3  # finished, tail, previous lost (folding is rare at D = 0.6)
     inputs = np.zeros((10, card.input_size), dtype=np.float32)
     state = np.zeros(10, dtype=np.int8)
     for step in range(len(data) // 10):
         rows = slice(10 * step, 10 * step + 10)
         np.testing.assert_array_equal(state, data.hold_state[rows])
         obs = data.observations[rows]
-        lk.model_input(obs, np.maximum(data.previous[rows], 0), step > 0, True, state, True, layout.ir_count,
+        lk.model_input(obs, np.maximum(data.previous[rows], 0), step > 0, True, state, True, True, layout.ir_count,
                        layout.blobs_per_colour, inputs, 0)
         np.testing.assert_array_equal(inputs, expected[rows], err_msg=f"step {step}")
         lk.update_hold_memory(obs, data.primitives[rows], layout.ir_count, layout.blobs_per_colour, state)

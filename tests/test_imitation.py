@@ -19,9 +19,9 @@ LAYOUT = chainenv.parallel_env().layout
 
 
 def _card(memory: str) -> ModelCard:
-    frame_stack, previous, flags = MEMORIES[memory]
+    frame_stack, previous, flags, tests = MEMORIES[memory]
     return ModelCard.for_layout(LAYOUT, "behaviours", frame_stack=frame_stack, previous_primitive=previous,
-                                schema_params="controller", chain_flags=flags)
+                                schema_params="controller", chain_flags=flags, leave_tests=tests)
 
 
 class _Recording:
@@ -38,7 +38,7 @@ class _Recording:
         return getattr(self.model, name)
 
 
-@pytest.mark.parametrize("memory", ["previous", "stack4", "previous+flags"])
+@pytest.mark.parametrize("memory", ["previous", "stack4", "previous+flags", "previous+flags+tests"])
 def test_training_features_are_the_inputs_the_policy_builds_when_it_drives(memory):
     """`features` on a learner-driven recording reproduces, row for row, what `LearnedPolicy` fed its model; a
     second episode starts from a clean memory (zeros for the stack and the previous primitive)."""

@@ -44,6 +44,7 @@ def spec(path: Path = CLONE, **params) -> PolicySpec:
 
 
 SAMPLED_CLONE = spec(deterministic=0, min_probability=0.002)  # the clone as docs/learning.md evaluates it
+FLAGS_CLONE = spec(ROOT / "models" / "clone_flags_behaviours_10x2.4.zip", deterministic=0)  # reads the chain flags
 
 
 def comparable(result):
@@ -55,23 +56,30 @@ def in_repository(monkeypatch):
     monkeypatch.chdir(ROOT)  # the specs' model paths are relative to the repository, as in results/
 
 
-def test_the_compiled_decisions_are_the_learned_policys():
-    """On the clone's own episode: the same inputs, probabilities within 1e-5 of torch's and, given the same
-    uniform draws, the same sampled primitives at every step."""
-    policy = make_policy(SAMPLED_CLONE, seed=None)  # as evaluation builds it (one torch thread)
+@pytest.mark.parametrize("clone, distance, steps", [(SAMPLED_CLONE, 1.8, 400), (FLAGS_CLONE, 0.6, 1200)])
+def test_the_compiled_decisions_are_the_learned_policys(clone, distance, steps):
+    """On the clone's own episode: the same inputs (the chain flags and their memory too), probabilities within
+    1e-5 of torch's and, given the same uniform draws, the same sampled primitives at every step."""
+    policy = make_policy(clone, seed=None)  # as evaluation builds it (one torch thread)
+    card = policy.card
     network = lk.network_of(policy.model)
-    env = chainenv.parallel_env(n_robots=10, prey_distance=1.8)
+    env = chainenv.parallel_env(n_robots=10, prey_distance=distance)
     observations, _ = env.reset(seed=3)
     policy.reset(env.possible_agents, seed=3)
     buffers = lk.new_buffers(network, 10)
     inputs = np.zeros((10, network.input_size), dtype=np.float32)
     choices = np.zeros(10, dtype=np.int64)
+    hold_state = np.zeros(10, dtype=np.int8)
     held = set()
-    for step in range(400):
+    flags_on = np.zeros(2, dtype=bool)
+    for step in range(steps):
         obs = np.stack([observations[a] for a in env.possible_agents])
         previous = np.zeros(10, dtype=np.int64) if policy.choices is None else policy.choices
-        lk.model_input(obs, previous, step > 0, True, np.zeros(10, dtype=np.int8), False, 15, 4, inputs, 0)
+        lk.model_input(obs, previous, step > 0, True, hold_state, card.chain_flags, card.leave_tests, card.ir_count,
+                       card.blobs_per_colour, inputs, 0)
         np.testing.assert_array_equal(inputs, policy._model_input(obs))
+        if card.chain_flags:
+            flags_on |= inputs[:, -2:].any(axis=0) > 0
         logits = lk.forward(inputs, 10, network.weights, network.biases, network.layers, buffers)
         with torch.no_grad():
             expected = policy.model.policy.get_distribution(torch.as_tensor(inputs)).distribution.probs.numpy()
@@ -79,12 +87,18 @@ def test_the_compiled_decisions_are_the_learned_policys():
         probs = np.exp(z - z.max(axis=1, keepdims=True))
         np.testing.assert_allclose(probs / probs.sum(axis=1, keepdims=True), expected, atol=1e-5)
         draws = copy.deepcopy(policy._rng).random((10, 1))[:, 0]  # the policy's next draws, replayed
-        lk.choose_primitives(logits, 0, network.outputs, False, 0.002, draws, np.zeros(network.outputs), choices)
+        lk.choose_primitives(logits, 0, network.outputs, False, policy.min_probability, draws,
+                             np.zeros(network.outputs), choices)
         actions = policy.act(observations)
         np.testing.assert_array_equal(choices, policy.choices, err_msg=f"step {step}")
+        lk.update_hold_memory(obs, choices, card.ir_count, card.blobs_per_colour, hold_state)
+        np.testing.assert_array_equal(hold_state, policy.hold_state)
         held.update(policy.choices.tolist())
-        observations, *_ = env.step(actions)
+        observations, _, terminations, truncations, _ = env.step(actions)
+        if any(terminations.values()) or any(truncations.values()):
+            break
     assert len(held) >= 3  # searching, passing along chains and holding all occurred
+    assert flags_on.all() == card.chain_flags  # a flags clone met a finished robot and a tail
 
 
 def test_the_compiled_wheel_actions_are_the_wheels_models():

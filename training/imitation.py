@@ -19,7 +19,8 @@ Memory (`--memory`): 'none' (the observation alone), 'previous' (plus a one-hot 
 the controller's behaviour and outward/homeward flag are what it did the step before), 'stack4' (the last four
 observations, SB3's frame stack), or 'previous+flags' (the previous primitive and the chain flags of
 `policies.chain_flags`: whether the robot's HOLD began at the prey, the controller's Finished, and the controller's
-tail test).
+tail test), or 'previous+flags+tests' (those and the controller's two other leave tests: previous neighbour lost,
+folded).
 
 Across setups (`--setups`, several): every seed of every round runs on each setup, so one clone learns the
 controller's decisions at every N and D it meets (the observation does not depend on N); the held-out agreement is
@@ -47,15 +48,15 @@ import chainenv
 from evaluation.setups import Setup, parse_setup
 from policies.atomic import write_text_atomic
 from policies.behaviour_wrapper import Primitive
-from policies.chain_flags import chain_flags
+from policies.chain_flags import chain_flags, leave_tests
 from policies.paper_pair import PAPER_PAIR
 from policies.learned import LearnedPolicy, ModelCard, attach_card, previous_one_hot
 from training.clone_data import Demonstrations, record
 from training.train_ppo import save_model
 
-MEMORIES = {"none": (1, False, False), "previous": (1, True, False), "stack4": (4, False, False),
-            "previous+flags": (1, True, True)}
-"""--memory -> (frame_stack, previous_primitive, chain_flags) of the model card"""
+MEMORIES = {"none": (1, False, False, False), "previous": (1, True, False, False), "stack4": (4, False, False, False),
+            "previous+flags": (1, True, True, False), "previous+flags+tests": (1, True, True, True)}
+"""--memory -> (frame_stack, previous_primitive, chain_flags, leave_tests) of the model card"""
 
 
 def _arg(help_text: str, default: Any) -> Any:
@@ -107,8 +108,8 @@ def make_model(card: ModelCard, net_arch: tuple[int, ...] = (256, 256), seed: in
 def features(data: Demonstrations, card: ModelCard, n_robots: int) -> np.ndarray:
     """(m, card.input_size) the model's input for each recorded row, as `LearnedPolicy` builds it when it acts:
     the last frame_stack observations of the robot (oldest first, zeros before its episode's first step), then the
-    previous primitive's one-hot, then the chain flags. Rows are robot-steps with `n_robots` robots interleaved per
-    step."""
+    previous primitive's one-hot, then the chain flags and the leave tests. Rows are robot-steps with `n_robots`
+    robots interleaved per step."""
     parts = []
     for back in reversed(range(card.frame_stack)):
         shifted = np.zeros_like(data.observations)
@@ -120,6 +121,8 @@ def features(data: Demonstrations, card: ModelCard, n_robots: int) -> np.ndarray
         parts.append(previous_one_hot(data.previous))
     if card.chain_flags:
         parts.append(chain_flags(data.observations, card.layout, data.hold_state))
+    if card.leave_tests:
+        parts.append(leave_tests(data.observations, card.layout))
     return np.concatenate(parts, axis=1)
 
 
@@ -210,10 +213,10 @@ def train(cfg: ImitationConfig) -> Path:
     started = time.time()
     torch.set_num_threads(1)
     setups = _setups(cfg)
-    frame_stack, previous_primitive, flags = MEMORIES[cfg.memory]
+    frame_stack, previous_primitive, flags, tests = MEMORIES[cfg.memory]
     layout = chainenv.parallel_env(n_robots=setups[0].n_robots, prey_distance=setups[0].prey_distance).layout
     card = ModelCard.for_layout(layout, "behaviours", frame_stack=frame_stack, previous_primitive=previous_primitive,
-                                schema_params="controller", explore="along", chain_flags=flags)
+                                schema_params="controller", explore="along", chain_flags=flags, leave_tests=tests)
     model = make_model(card, cfg.net_arch, cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
     path = cfg.out / "model.zip"
