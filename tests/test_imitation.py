@@ -50,9 +50,13 @@ def test_training_features_are_the_inputs_the_policy_builds_when_it_drives(memor
     assert np.array_equal(inputs, np.concatenate(recording.inputs))
     first_of_second = np.flatnonzero(data.episode == 1)[:4]
     assert not inputs[first_of_second, :LAYOUT.size * (card.frame_stack - 1)].any()  # the stack's older slots
+    size = card.layout.size * card.frame_stack
     if card.previous_primitive:
         assert (data.previous[first_of_second] == -1).all()
-        assert not inputs[first_of_second, -len(Primitive):].any()
+        assert not inputs[first_of_second, size:size + len(Primitive)].any()
+    if card.chain_flags:  # the finished memory starts afresh too
+        assert (data.hold_state[first_of_second] == 0).all()
+        assert not inputs[first_of_second, size + len(Primitive)].any()
 
 
 def test_fitting_learns_the_controllers_choices_better_than_chance():
