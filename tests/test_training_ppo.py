@@ -169,3 +169,15 @@ def test_ctrl_c_saves_the_model(tmp_path):
     assert "interrupted at" in err and "Traceback" not in err, err
     assert PPO.load(out / "model.zip").num_timesteps > 0
     assert {p.name for p in out.iterdir()} <= set(train_ppo.RUN_OUTPUTS)  # no temporary file left
+
+
+def test_cli_resume_from_a_clone_that_reads_chain_flags_is_one_line_and_writes_nothing(tmp_path, capsys):
+    """PPO's wrappers build no chain flags, so a flags clone cannot be fine-tuned: refused before anything runs."""
+    clone = ROOT / "models" / "clone_tests_behaviours_10x1.8.zip"
+    assert train_ppo.main(["--robots", "10", "--distance", "1.8", "--action-level", "behaviours",
+                           "--previous-primitive", "--schema-params", "controller", "--explore", "along",
+                           "--engine", "compiled", "--total-steps", "400", "--out", str(tmp_path / "run"),
+                           "--resume", str(clone)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: --resume") and "chain_flags=True" in err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "run").exists()
