@@ -63,8 +63,9 @@ def test_without_mpe2_the_reason_says_it_cannot_be_imported(tmp_path):
 
 
 def test_the_grid_estimate_reads_the_stored_trial_lengths_by_setup_and_pair():
-    """`benchmarks.engine.trial_lengths` on the committed race DB (read-only): its setups, all 121 pairs of each,
-    every trial's length within the 10,000 s limit."""
+    """`benchmarks.engine.trial_lengths` on the committed race DB (read-only): its setups, all 121 pairs of each
+    (but the one the race may be in the middle of: its first block runs the pairs one after the other), every
+    trial's length within the 10,000 s limit."""
     from benchmarks.engine import RACE_DB, TRIAL_STEPS, trial_lengths
     from evaluation.setups import PARAMETER_GRID, Setup
 
@@ -73,6 +74,8 @@ def test_the_grid_estimate_reads_the_stored_trial_lengths_by_setup_and_pair():
     lengths = trial_lengths()
     assert Setup(10, 1.8) in lengths and Setup(10, 2.4) in lengths
     for pairs in lengths.values():
-        assert set(pairs) <= set(PARAMETER_GRID) and len(pairs) == len(PARAMETER_GRID)
+        assert set(pairs) <= set(PARAMETER_GRID)
         assert all(0 < steps <= TRIAL_STEPS for runs in pairs.values() for steps in runs)
+    partial = [setup for setup, pairs in lengths.items() if len(pairs) < len(PARAMETER_GRID)]
+    assert len(partial) <= 1, f"setups without all {len(PARAMETER_GRID)} pairs: {partial}"
     assert sum(len(runs) for pairs in lengths.values() for runs in pairs.values()) >= 8_000
