@@ -140,18 +140,9 @@ best-2.4-floor)
 best-2.4-flags)
     # session 9: the best-2.4 recipe with the chain flags in the input (--memory previous+flags: whether a robot's
     # HOLD began at the prey, the controller's Finished, and the controller's tail test; policies/chain_flags.py),
-    # then it and the two controllers on seeds 0-49, a DB of its own (the code digest changed)
-    flags=models/clone_flags_behaviours_10x2.4.zip
-    .venv/bin/python -m training.imitation --out runs/clone_flags_10x2.4 --setups 10x2.4 --pair 0.0625 0.0078125 \
-        --memory previous+flags
-    cp runs/clone_flags_10x2.4/model.zip "$flags"
-    mkdir -p "$out/flags_10x2.4"
-    cp runs/clone_flags_10x2.4/imitation.json "$out/flags_10x2.4/clone_flags_training.json"
-    learned="policies.learned.from_file:path=$flags,digest=sha256-$(sha256sum "$flags" | cut -c1-12),deterministic=0"
-    .venv/bin/python -m evaluation compare --policies reference \
-        "reference:p_explore_to_chain=0.0625,p_chain_to_explore=0.0078125" "$learned" --setups 10x2.4 --seeds 0-49 \
-        --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
-        --db "$out/flags_10x2.4/compare.db" --out "$out/flags_10x2.4"
+    # then it and the two controllers on seeds 0-49, a DB of its own (the code digest changed); the same commands as
+    # session 9 ran here, now in run_clone_flags.sh
+    bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
 generalist-tests)
     # session 9: the generalist's recipe with the chain flags and the leave tests in the input (policies/chain_flags.py)
