@@ -247,12 +247,11 @@ def _build_learned(digest: int) -> None:
         net: the `learned_kernels.Network` arrays (weights, biases, layers), its inputs (B x n, input size) and
         `new_buffers`; decide: settings (behaviours level, deterministic, min_probability, decision_steps, previous
         primitive in the input, number of outputs, chain flags in the input, IR count, blobs per colour, leave
-        tests in the input), per slot
-        the primitives (B, n), the wheel actions (B, n, 6) float32, the sampling streams (B, 4), its first input
-        row (B,) and the chain flags' hold memory (B, n) int8; memory and fixed: the primitives'
-        (`behaviour_kernels.executor_memory`; front IR, IR directions, constants); work: `executor_work`'s arrays,
-        wheels (n, 2), an empty behaviour array (learned policies report none), the sampling draws (n,) and
-        probabilities (outputs,)."""
+        tests in the input), per slot the primitives (B, n), the wheel actions (B, n, 6) float32, the sampling
+        streams (B, 4), its first input row (B,) and the chain flags' hold memory (B, n) int8; memory and fixed: the
+        primitives' (`behaviour_kernels.executor_memory`; front IR, IR directions, constants); work:
+        `executor_work`'s arrays, wheels (n, 2), an empty behaviour array (learned policies report none), the
+        sampling draws (n,) and probabilities (outputs,)."""
         done = 0 * digest
         weights, biases, layers, inputs, buffers = net
         settings, choices, held, streams, first_row, hold_states = decide
@@ -283,7 +282,8 @@ def _build_learned(digest: int) -> None:
                             lk.draw_uniforms(streams[b], draws)
                         lk.choose_primitives(out, row, n_actions, deterministic, floor, draws, probabilities,
                                              choices[b])
-                        lk.update_hold_memory(obs[b], choices[b], ir_count, k, hold_states[b])
+                        if with_flags:
+                            lk.update_hold_memory(obs[b], choices[b], ir_count, k, hold_states[b])
                     pk.act(obs[b], choices[b], b, memory, fixed, work)
                     bk.split_actions(actions, wheels, w[8][b])
                 else:

@@ -51,29 +51,38 @@ def hold_memory(state: np.ndarray, choices: np.ndarray, prey_near: np.ndarray) -
     return np.where(holding, np.where(state > NOT_HOLDING, state, began), NOT_HOLDING).astype(np.int8)
 
 
-def _as_member(obs: np.ndarray, layout: ObservationLayout) -> tuple[np.ndarray, Perception, np.ndarray]:
-    """(n,) the robot shows a chain colour, its perception, (n,) the colour before its own (1 where unlit)."""
+def _member_tests(obs: np.ndarray, layout: ObservationLayout) -> tuple[np.ndarray, ...]:
+    """(n,) each: the robot shows a chain colour, sees the colour before its own, has a successor, is folded (one
+    perception for all four)."""
     own = layout.led_of(obs)
     lit = own > 0
-    return lit, Perception.from_observations(obs, layout), np.where(lit, previous_led(np.maximum(own, 1)), 1)
+    p = Perception.from_observations(obs, layout)
+    follow = np.where(lit, previous_led(np.maximum(own, 1)), 1)
+    seen = lit & p.sees(follow)
+    successor = schemas.has_successor(p, follow)
+    bend = np.sum(p.toward(follow) * p.toward(next_led(next_led(follow))), axis=1)
+    return lit, seen, successor, seen & successor & (bend > COS_FOLDED)
 
 
 def tail_test(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
     """(n,) bool: the robot shows a chain colour, sees its previous neighbour's colour and no successor."""
-    lit, p, follow = _as_member(obs, layout)
-    return lit & p.sees(follow) & ~schemas.has_successor(p, follow)
+    _, seen, successor, _ = _member_tests(obs, layout)
+    return seen & ~successor
 
 
 def leave_tests(obs: np.ndarray, layout: ObservationLayout) -> np.ndarray:
     """(n, LEAVE_TESTS) float32: previous lost, folded (the controller's tests with the colour before the robot's
     own)."""
-    lit, p, follow = _as_member(obs, layout)
-    seen = p.sees(follow)
-    bend = np.sum(p.toward(follow) * p.toward(next_led(next_led(follow))), axis=1)
-    folded = lit & seen & schemas.has_successor(p, follow) & (bend > COS_FOLDED)
+    lit, seen, _, folded = _member_tests(obs, layout)
     return np.stack([lit & ~seen, folded], axis=1).astype(np.float32)
 
 
-def chain_flags(obs: np.ndarray, layout: ObservationLayout, state: np.ndarray) -> np.ndarray:
-    """(n, CHAIN_FLAGS) float32: finished (from the memory `state`), tail (from the observation)."""
-    return np.stack([state == FINISHED_HOLD, tail_test(obs, layout)], axis=1).astype(np.float32)
+def flag_inputs(obs: np.ndarray, layout: ObservationLayout, state: np.ndarray, chain_flags: bool,
+                with_tests: bool) -> np.ndarray:
+    """(n, CHAIN_FLAGS and/or LEAVE_TESTS) float32, what a card with `chain_flags` and `leave_tests` appends to the
+    input: finished (from the memory `state`) and tail, then previous lost and folded."""
+    lit, seen, successor, folded = _member_tests(obs, layout)
+    columns = [state == FINISHED_HOLD, seen & ~successor] if chain_flags else []
+    if with_tests:
+        columns += [lit & ~seen, folded]
+    return np.stack(columns, axis=1).astype(np.float32)

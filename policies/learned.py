@@ -21,8 +21,7 @@ from gymnasium.spaces import Box
 
 from chainenv.layout import ACTION_LAYOUT, ObservationLayout
 from policies.behaviour_wrapper import EXPLORE_MOTIONS, PRIMITIVE_PARAMS, BehaviourExecutor, Primitive
-from policies.chain_flags import (CHAIN_FLAGS, LEAVE_TESTS, NOT_HOLDING, chain_flags, hold_memory, leave_tests,
-                                  prey_in_reach)
+from policies.chain_flags import CHAIN_FLAGS, LEAVE_TESTS, NOT_HOLDING, flag_inputs, hold_memory, prey_in_reach
 from policies.params import DEFAULT_PARAMS
 
 ACTION_LEVELS = ("wheels", "behaviours")
@@ -124,7 +123,7 @@ class LearnedPolicy:
         self.agents: list[str] = []
         self._steps = 0  # control steps since reset: a behaviours model decides every card.decision_steps
         self._choices: np.ndarray | None = None
-        self._hold_state = np.zeros(0, dtype=np.int8)  # behaviours: `policies.chain_flags.hold_memory` per robot
+        self._hold_state = np.zeros(0, dtype=np.int8)  # chain flags: `policies.chain_flags.hold_memory` per robot
         self._stacked: Any = None  # SB3 StackedObservations: the last frame_stack decisions' observations
         self._rng = np.random.default_rng()  # a stochastic behaviours policy's draws (seeded by `reset`)
 
@@ -161,7 +160,8 @@ class LearnedPolicy:
 
     @property
     def hold_state(self) -> np.ndarray:
-        """(n,) each robot's `policies.chain_flags.hold_memory` state (finished or not while it holds)."""
+        """(n,) each robot's `policies.chain_flags.hold_memory` state (finished or not while it holds); kept for a
+        model whose card has `chain_flags`, else NOT_HOLDING throughout."""
         return self._hold_state.copy()
 
     def reset(self, agents: list[str], seed: int | None = None) -> None:
@@ -185,7 +185,7 @@ class LearnedPolicy:
                              f"{_describe(self.card.layout)}")
         if self._steps % self.card.decision_steps == 0:
             self._choices = self._decide(self._model_input(obs))
-            if self._executor is not None:
+            if self.card.chain_flags:  # the flags' memory, kept only for a model that reads it
                 self._hold_state = hold_memory(self._hold_state, self._choices, prey_in_reach(obs, self.card.layout))
         actions = self._choices if self._executor is None else self._executor(obs, self._choices)
         self._steps += 1
@@ -213,10 +213,9 @@ class LearnedPolicy:
         parts = [self._stack(obs)]
         if self.card.previous_primitive:
             parts.append(previous_one_hot(np.full(len(obs), -1) if self._steps == 0 else self._choices))
-        if self.card.chain_flags:
-            parts.append(chain_flags(obs, self.card.layout, self._hold_state))
-        if self.card.leave_tests:
-            parts.append(leave_tests(obs, self.card.layout))
+        if self.card.chain_flags or self.card.leave_tests:
+            parts.append(flag_inputs(obs, self.card.layout, self._hold_state, self.card.chain_flags,
+                                     self.card.leave_tests))
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
     def _stack(self, obs: np.ndarray) -> np.ndarray:

@@ -225,16 +225,17 @@ def model_input(obs: np.ndarray, previous: np.ndarray, started: bool, with_previ
             if started:
                 inputs[row + i, column + previous[i]] = 1.0
             column += N_PRIMITIVES
+        if not (with_flags or with_tests):
+            continue
         own = _own_led(obs, i, ir_count, k)
-        follow = ck._previous_led(own)
+        follow, ahead = ck._previous_led(own), ck._next_led(own)
         seen = own > 0 and ck._sees(obs, i, ir_count, k, follow)
-        successor = ck._distance_to(obs, i, ir_count, k, ck._next_led(own)) < SUCCESSOR_DISTANCE
+        successor = ck._distance_to(obs, i, ir_count, k, ahead) < SUCCESSOR_DISTANCE
         if with_flags:
             inputs[row + i, column] = 1.0 if hold_state[i] == FINISHED_HOLD else 0.0
             inputs[row + i, column + 1] = 1.0 if seen and not successor else 0.0
             column += CHAIN_FLAGS
         if with_tests:
-            ahead = ck._next_led(own)
             bend = (ck._nearest(obs, i, ir_count, k, follow, 0) * ck._nearest(obs, i, ir_count, k, ahead, 0)
                     + ck._nearest(obs, i, ir_count, k, follow, 1) * ck._nearest(obs, i, ir_count, k, ahead, 1))
             inputs[row + i, column] = 1.0 if own > 0 and not seen else 0.0

@@ -12,7 +12,7 @@ from chainenv.layout import Led, next_led
 from policies import learned_kernels as lk
 from policies import schemas
 from policies.behaviour_wrapper import Primitive
-from policies.chain_flags import (FINISHED_HOLD, HOLDING, NOT_HOLDING, chain_flags, hold_memory, leave_tests,
+from policies.chain_flags import (FINISHED_HOLD, HOLDING, NOT_HOLDING, flag_inputs, hold_memory, leave_tests,
                                   prey_in_reach, tail_test)
 from policies.controller import CHAIN, FINISHED, FOLDED, ChainController
 from policies.perception import Perception
@@ -74,7 +74,7 @@ def test_the_tail_flag_needs_a_lit_led_the_previous_colour_and_no_successor():
     obs[3, own + Led.GREEN], obs[3, own + Led.OFF] = 0.0, 1.0  # robot 3's LED is off
     obs[2, green + 2], obs[2, green + 3] = 0.3, 1.0  # robot 2 sees only its own colour
     assert tail_test(obs, layout).tolist() == [True, False, False, False]
-    assert chain_flags(obs, layout, np.array([2, 1, 0, 0], dtype=np.int8)).tolist() == [
+    assert flag_inputs(obs, layout, np.array([2, 1, 0, 0], dtype=np.int8), True, False).tolist() == [
         [1.0, 1.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
 
 

@@ -91,7 +91,8 @@ def test_the_compiled_decisions_are_the_learned_policys(clone, distance, steps):
                              np.zeros(network.outputs), choices)
         actions = policy.act(observations)
         np.testing.assert_array_equal(choices, policy.choices, err_msg=f"step {step}")
-        lk.update_hold_memory(obs, choices, card.ir_count, card.blobs_per_colour, hold_state)
+        if card.chain_flags:  # the memory is kept for a model that reads the flags, as in the engine
+            lk.update_hold_memory(obs, choices, card.ir_count, card.blobs_per_colour, hold_state)
         np.testing.assert_array_equal(hold_state, policy.hold_state)
         held.update(policy.choices.tolist())
         observations, _, terminations, truncations, _ = env.step(actions)

@@ -48,7 +48,7 @@ import chainenv
 from evaluation.setups import Setup, parse_setup
 from policies.atomic import write_text_atomic
 from policies.behaviour_wrapper import Primitive
-from policies.chain_flags import chain_flags, leave_tests
+from policies.chain_flags import flag_inputs
 from policies.paper_pair import PAPER_PAIR
 from policies.learned import LearnedPolicy, ModelCard, attach_card, previous_one_hot
 from training.clone_data import Demonstrations, record
@@ -119,10 +119,8 @@ def features(data: Demonstrations, card: ModelCard, n_robots: int) -> np.ndarray
         parts.append(shifted)
     if card.previous_primitive:
         parts.append(previous_one_hot(data.previous))
-    if card.chain_flags:
-        parts.append(chain_flags(data.observations, card.layout, data.hold_state))
-    if card.leave_tests:
-        parts.append(leave_tests(data.observations, card.layout))
+    if card.chain_flags or card.leave_tests:
+        parts.append(flag_inputs(data.observations, card.layout, data.hold_state, card.chain_flags, card.leave_tests))
     return np.concatenate(parts, axis=1)
 
 
