@@ -65,6 +65,9 @@ WORLD_FIELDS = ("positions", "headings", "velocities", "spins", "bias_velocities
                 "first_path_time", "completion_time", "path", "path_length", "depths", "parents", "nest_distance",
                 "longest_end")
 N_STATIC = 6  # static contact partners per robot: walls at -x, +x, -y, +y, the nest, the prey
+SMALLEST_NORMAL = float(np.finfo(np.float64).tiny)
+"""A robot's spin below this (a subnormal, the residue of braking to a stop) is set to 0: its turn could not move a
+heading (heading + turn == heading), and every subnormal operation costs the CPU a hundred times an ordinary one."""
 CONTACTS_PER_ROBOT = 9  # robot-robot (at most 6 for equal discs without deep overlap, 8 allowed) + walls/nest/prey
 
 # --- the per-env random stream: xoshiro256** (Blackman & Vigna), state (4,) uint64 ---
@@ -284,7 +287,8 @@ def substep(pos: np.ndarray, head: np.ndarray, vel: np.ndarray, spin: np.ndarray
     for i in range(n):  # cpBodyUpdateVelocity, damping 1, no gravity
         vel[i, 0] = vel[i, 0] + (0.0 + forces[i, 0] * m_inv) * dt
         vel[i, 1] = vel[i, 1] + (0.0 + forces[i, 1] * m_inv) * dt
-        spin[i] = spin[i] + forces[i, 2] * i_inv * dt
+        turning = spin[i] + forces[i, 2] * i_inv * dt
+        spin[i] = turning if abs(turning) >= SMALLEST_NORMAL else 0.0  # see SMALLEST_NORMAL
     for c in range(count):  # warm start
         _impulse(vel, int(scratch[c, 0]), int(scratch[c, 1]), n, scratch[c, 2], scratch[c, 3], scratch[c, 6], m_inv)
     for it in range(int(p[ITERATIONS]) if count else 0):

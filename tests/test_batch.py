@@ -31,6 +31,28 @@ def test_crowd_overlap_is_no_worse_than_pymunks_and_nobody_leaves_the_arena(n_ro
     assert engine_run.overlaps[100:].mean() <= 1.1 * pymunk_run.overlaps[100:].mean()
 
 
+def test_a_robot_braking_from_a_turn_stops_turning_exactly_with_no_subnormal_spin():
+    """Braking leaves a residue in the spin that decays into subnormals (a hundred times slower to compute with);
+    the physics sets it to 0, and the robots' headings then stay put bit for bit."""
+    config = chainenv.make_config(n_robots=6, prey_distance=None)
+    batch = BatchWorld(config, 1)
+    positions = np.array([(x, y) for x in (-1.0, 0.0, 1.0) for y in (-1.0, 1.0)])
+    batch.place(0, positions, np.linspace(-3.0, 3.0, 6), np.full((6, 4), 1.0), None, np.ones(4, dtype=np.uint64))
+    turning = np.array([[-0.5, 0.5], [0.3, -0.3], [0.2, 0.6], [-0.7, 0.1], [0.4, 0.5], [-0.2, -0.9]])
+    for _ in range(20):
+        batch.step_physics(turning[None])
+    spins_seen = []
+    for step in range(200):
+        batch.step_physics(np.zeros((1, 6, 2)))
+        spins_seen.append(batch.field("spins")[0].copy())
+        if step == 100:
+            stopped = batch.field("headings")[0].copy()
+    spins = np.array(spins_seen)
+    assert not np.any((spins != 0) & (np.abs(spins) < bk.SMALLEST_NORMAL))
+    assert np.all(spins[-100:] == 0.0)
+    assert np.array_equal(batch.field("headings")[0], stopped)
+
+
 def test_a_slot_is_laid_out_as_the_env_lays_out_the_same_seed():
     config = chainenv.make_config(n_robots=10, prey_distance=1.8)
     batch = BatchWorld(config, 3)
