@@ -5,6 +5,9 @@
 # engine, 10,000 s, the clone sampling its primitives; one DB per clone.
 #   results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags+tests   # (2^-4, 2^-7), fig5_race_look/race.md
 #   results/run_clone_flags.sh 10x1.8 0.125 0.015625 previous+flags+tests     # (2^-3, 2^-6)
+#   results/run_clone_flags.sh 10x2.4 0.125 0.00390625 previous+flags paper   # session 10: the paper's pair itself
+# An optional fifth argument names a clone of another pair than the first one made for that setup and memory
+# (its folder results/learning/imitation/flags_NAME_NxD, its model models/clone_flags_NAME_behaviours_NxD.zip).
 # MEMORY: previous+flags (whether a robot's HOLD began at the prey, the controller's Finished, and its tail test;
 # `results/run_imitation.sh best-2.4-flags` made that one at (10, 2.4)) or previous+flags+tests (those and the
 # controller's other two leave tests: previous neighbour lost, folded). Resumable: the comparison reuses the trials
@@ -14,6 +17,7 @@ cd "$(dirname "$0")/.."
 nxd=$1 pe=$2 pc=$3 memory=$4
 case "$memory" in previous+flags) name=flags ;; previous+flags+tests) name=tests ;;
     *) echo "MEMORY must be previous+flags or previous+flags+tests, got $memory" >&2; exit 2 ;; esac
+name=$name${5:+_$5}
 out=results/learning/imitation/${name}_$nxd
 model=models/clone_${name}_behaviours_$nxd.zip
 if [ ! -f "$model" ]; then
