@@ -20,7 +20,7 @@ from evaluation.policies import PolicySpec, PolicyUnavailable
 from evaluation.presets import PRESETS
 from evaluation.setups import Setup, parse_setup
 from evaluation.store import Store, StoreError
-from evaluation.sweep import Backend, SweepError, make_cells, run_sweep
+from evaluation.sweep import Backend, SweepError, check_distinct, make_cells, run_sweep
 from policies.atomic import write_text_atomic
 from policies.config_options import SHORT_USAGE, HelpFormatter, add_set_option, overrides_from
 
@@ -235,6 +235,10 @@ def main(argv: list[str] | None = None) -> int:
             for path in write_report(args.db, args.out, args.policy, args.config, args.race_db):
                 print(path)
         elif args.command == "compare":
+            try:
+                check_distinct(args.policies)
+            except ValueError as error:
+                parser.error(f"argument --policies: {error}")
             run_compare = _needs_matplotlib("compare", "evaluation.compare").run_compare
             overrides = overrides_from(args.subparser, args, OWNED_FIELDS)
             for path in run_compare(args.policies, args.setups, args.seeds, args.out, args.time_limit, args.db,

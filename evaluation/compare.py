@@ -24,7 +24,7 @@ from evaluation.paired import PAIRED_FIELDS, compare_runs, comparison_cells  # n
 from evaluation.paper import rate_text  # noqa: E402
 from evaluation.stats import bootstrap_median_interval, wilson_interval  # noqa: E402
 from evaluation.store import Store, config_json  # noqa: E402
-from evaluation.sweep import Backend, Cell, make_cells, run_sweep  # noqa: E402
+from evaluation.sweep import Backend, Cell, check_distinct, make_cells, run_sweep  # noqa: E402
 from evaluation.engine import engine_version  # noqa: E402
 from policies.atomic import write_text_atomic  # noqa: E402
 
@@ -37,6 +37,7 @@ def run_compare(policies: list[PolicySpec], setups: list[Setup], seeds: list[int
 
     `config_overrides` (chainenv config fields) apply to every trial and are part of each stored key. engine:
     'env' (the PettingZoo env, pymunk) or 'compiled' (the batched engine: the reference policy and learned models)."""
+    check_distinct(policies)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cells = make_cells(policies, setups, seeds, time_limit, config_overrides=config_overrides)

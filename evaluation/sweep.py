@@ -57,6 +57,18 @@ class Cell:
                         config=config_json(self.config_overrides), code_version=version)
 
 
+def check_distinct(specs: list[PolicySpec]) -> None:
+    """Refuse, naming both, two specs that are one policy once their defaults are filled in (`resolve_spec`): they
+    share every stored trial, so a comparison would count that policy's trials twice."""
+    seen: dict[str, str] = {}
+    for spec in specs:
+        resolved = resolve_spec(spec)
+        key = resolved.name + resolved.params_json
+        if key in seen:
+            raise ValueError(f"{seen[key]!r} and {spec.label!r} are the same policy, {resolved.label}: give it once")
+        seen[key] = spec.label
+
+
 def make_cells(policies: Iterable[PolicySpec], setups: Iterable[Setup], seeds: Iterable[int], time_limit: float,
                sample_times: Iterable[float] = (), config_overrides: dict[str, Any] | None = None) -> list[Cell]:
     """Every (policy, setup, seed) combination, policies outermost, with registered defaults filled in."""

@@ -103,6 +103,18 @@ def test_ray_with_no_cluster_at_the_address_is_one_line(tmp_path, capsys, monkey
     one_line_error(capsys, "--ray", "'auto'")
 
 
+def test_a_compare_of_one_policy_given_twice_is_refused_naming_both_before_any_trial(tmp_path, capsys):
+    """'reference' and the same pair spelt out share every stored trial: the comparison would count them twice."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(["compare", "--policies", "reference", "reference:p_explore_to_chain=0.125,p_chain_to_explore=0.00390625",
+              "--setups", "3x0.6", "--seeds", "0", "--time-limit", "1", "--out", str(tmp_path / "c"),
+              "--no-progress"])
+    assert exit_info.value.code == 2
+    message = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--policies" in message and "'reference'" in message and "p_explore_to_chain=0.125" in message
+    assert not (tmp_path / "c").exists()
+
+
 def test_report_without_matplotlib_names_the_extra(db, tmp_path):
     code = ("import sys; sys.modules['matplotlib'] = None; from evaluation.cli import main; "  # not installed
             f"sys.exit(main(['report', {str(db)!r}, '--out', {str(tmp_path / 'rep')!r}]))")
