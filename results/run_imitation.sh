@@ -11,6 +11,8 @@
 #   results/run_imitation.sh best-2.4-flags      # session 9: the same recipe with the chain flags in the input
 #   results/run_imitation.sh generalist-tests    # session 9: the generalist with the chain flags and leave tests
 #   results/run_imitation.sh generalist-tests-compare  # it against the controller on seeds 0-49 of every setup
+#   results/run_imitation.sh generalist-flags    # session 10: the generalist with the chain flags only
+#   results/run_imitation.sh generalist-flags-compare  # it against the controller on seeds 0-49 of every setup
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -144,25 +146,29 @@ best-2.4-flags)
     # session 9 ran here, now in run_clone_flags.sh
     bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
-generalist-tests)
-    # session 9: the generalist's recipe with the chain flags and the leave tests in the input (policies/chain_flags.py)
-    .venv/bin/python -m training.imitation --out runs/generalist_tests --setups $ALL18 --bc-seeds 1000 \
-        --dagger-seeds 1 --every 4 --memory previous+flags+tests
-    mkdir -p "$out/generalist_tests"
-    cp runs/generalist_tests/imitation.json "$out/generalist_tests/generalist_tests_training.json"
-    cp runs/generalist_tests/model.zip models/generalist_tests_behaviours.zip
+generalist-tests|generalist-flags)
+    # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
+    # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone
+    variant=${1#generalist-}
+    memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
+    .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
+        --dagger-seeds 1 --every 4 --memory "$memory"
+    mkdir -p "$out/generalist_$variant"
+    cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
+    cp "runs/generalist_$variant/model.zip" "models/generalist_${variant}_behaviours.zip"
     ;;
-generalist-tests-compare)
+generalist-tests-compare|generalist-flags-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
     # DB (the code digest changed since generalist-compare); resumable
-    model=models/generalist_tests_behaviours.zip
+    variant=${1#generalist-}; variant=${variant%-compare}
+    model=models/generalist_${variant}_behaviours.zip
     learned="policies.learned.from_file:path=$model,digest=sha256-$(sha256sum "$model" | cut -c1-12),deterministic=0"
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
-        --db "$out/generalist_tests/compare.db" --out "$out/generalist_tests"
+        --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare" >&2
     exit 2
     ;;
 esac
