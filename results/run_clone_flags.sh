@@ -28,9 +28,11 @@ if [ ! -f "$model" ]; then
     cp "runs/clone_${name}_$nxd/model.zip" "$model"
 fi
 learned="policies.learned.from_file:path=$model,digest=sha256-$(sha256sum "$model" | cut -c1-12),deterministic=0"
-cloned="reference:p_explore_to_chain=$pe,p_chain_to_explore=$pc"  # the controller the clone copies, unless it is
+# the controller the clone copies, beside `reference` (the paper's pair) unless it is that one: compare refuses a
+# policy given twice
+cloned="reference:p_explore_to_chain=$pe,p_chain_to_explore=$pc"
 if [ "$(.venv/bin/python -c "from policies import PAPER_PAIR; print(PAPER_PAIR == ($pe, $pc))")" = True ]; then
-    cloned=""  # the paper's pair: `reference` already
+    cloned=""
 fi
-.venv/bin/python -m evaluation compare --policies reference $cloned "$learned" --setups "$nxd" --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" \
-    --no-progress --db "$out/compare.db" --out "$out"
+.venv/bin/python -m evaluation compare --policies reference $cloned "$learned" --setups "$nxd" --seeds 0-49 \
+    --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress --db "$out/compare.db" --out "$out"
