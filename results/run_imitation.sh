@@ -13,6 +13,10 @@
 #   results/run_imitation.sh generalist-tests-compare  # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-flags    # session 10: the generalist with the chain flags only
 #   results/run_imitation.sh generalist-flags-compare  # it against the controller on seeds 0-49 of every setup
+#   results/run_imitation.sh generalist-flags2   # session 11: the same with two learner-driven seeds a DAgger round
+#   results/run_imitation.sh generalist-flags2-compare  # it against the controller on seeds 0-49 of every setup
+#   results/run_imitation.sh generalist-small    # session 11: flags2 with a 128 x 128 network (a cheaper forward pass)
+#   results/run_imitation.sh generalist-small-compare  # it against the controller on seeds 0-49 of every setup
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -146,18 +150,22 @@ best-2.4-flags)
     # session 9 ran here, now in run_clone_flags.sh
     bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
-generalist-tests|generalist-flags)
+generalist-tests|generalist-flags|generalist-flags2|generalist-small)
     # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
-    # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone
+    # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
+    # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
+    # (small): flags2 with two hidden layers of 128 instead of 256, a quarter of the forward pass's multiply-adds
     variant=${1#generalist-}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
+    dagger_seeds=1; case "$variant" in flags2|small) dagger_seeds=2 ;; esac
+    net_arch="256 256"; [ "$variant" = small ] && net_arch="128 128"
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
-        --dagger-seeds 1 --every 4 --memory "$memory"
+        --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch
     mkdir -p "$out/generalist_$variant"
     cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
     cp "runs/generalist_$variant/model.zip" "models/generalist_${variant}_behaviours.zip"
     ;;
-generalist-tests-compare|generalist-flags-compare)
+generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
     # DB (the code digest changed since generalist-compare); resumable
     variant=${1#generalist-}; variant=${variant%-compare}
@@ -168,7 +176,7 @@ generalist-tests-compare|generalist-flags-compare)
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare" >&2
     exit 2
     ;;
 esac
