@@ -1,7 +1,7 @@
 """Fine-tuning the clone with real SB3 on the real compiled engine (training.finetune): the BC term is nothing at
 bc_coef 0 and holds the policy near the clone when large, the critic warm-up moves the critic only, the previous
-primitive reaches the model as `LearnedPolicy` builds it, bad options are one line, and a fine-tuned model
-carries the clone's card, loads and acts."""
+primitive and the chain flags reach the model as `LearnedPolicy` builds them, bad options are one line, and a
+fine-tuned model carries the clone's card, loads and acts."""
 
 import math
 from pathlib import Path
@@ -16,6 +16,7 @@ from stable_baselines3 import PPO  # noqa: E402
 
 import chainenv  # noqa: E402
 from policies.behaviour_kernels import executor_constants  # noqa: E402
+from policies.chain_flags import FINISHED_HOLD  # noqa: E402
 from policies.learned import SCHEMA_PARAMS, LearnedPolicy, previous_one_hot  # noqa: E402
 from training import curves, train_ppo  # noqa: E402
 from training.engine_vec_env import EngineVecEnv  # noqa: E402
@@ -24,6 +25,7 @@ from training.vec_env import PreviousPrimitive  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CLONE = ROOT / "models" / "clone_along_behaviours_10x1.8.zip"
+FLAGS_CLONE = ROOT / "models" / "clone_tests_behaviours_10x1.8.zip"  # the chain flags and the leave tests
 CLONE_OPTIONS = ["--action-level", "behaviours", "--previous-primitive", "--schema-params", "controller",
                  "--explore", "along", "--engine", "compiled"]
 TINY = ["--robots", "3", "--distance", "0.6", "--copies", "2", "--n-steps", "64", "--batch-size", "128",
@@ -132,6 +134,38 @@ def test_the_previous_primitive_reaches_the_model_as_learned_policy_builds_it():
                                   previous_one_hot(np.array([4, 4, 0])))
 
 
+def test_the_chain_flags_reach_the_model_as_learned_policy_builds_them_across_episode_ends():
+    """A flags clone driven through PreviousPrimitive (deterministic) makes, at every step, the choice a
+    LearnedPolicy fed the same raw observations makes: the two build the same input, finished memory included."""
+    n, envs = 10, 2
+    base = EngineVecEnv([chainenv.make_config(n_robots=n, prey_distance=0.6, max_cycles=200)] * envs, "behaviours",
+                        1, "controller", "along")
+    venv = PreviousPrimitive(base, chain_flags=True, leave_tests=True)
+    model = PPO.load(FLAGS_CLONE, device="cpu")
+    assert venv.observation_space == model.observation_space
+    agents = [f"robot_{i}" for i in range(n)]
+    policies = [LearnedPolicy.load(FLAGS_CLONE) for _ in range(envs)]
+    venv.seed(0)
+    obs = venv.reset()
+    for policy in policies:
+        policy.reset(agents)
+    size = base.layout.size
+    finished = ends = 0
+    for _ in range(450):
+        choices = model.predict(obs, deterministic=True)[0]
+        for b, policy in enumerate(policies):
+            policy.act(dict(zip(agents, obs[b * n:(b + 1) * n, :size])))
+            np.testing.assert_array_equal(policy.choices, choices[b * n:(b + 1) * n])
+            finished += int(np.sum(policy.hold_state == FINISHED_HOLD))
+        obs, _, dones, infos = venv.step(choices)
+        for b in np.flatnonzero(dones[::n]).tolist():
+            ends += 1
+            terminal = np.stack([infos[i]["terminal_observation"] for i in range(b * n, (b + 1) * n)])
+            np.testing.assert_array_equal(terminal[:, size + 5], policies[b].hold_state == FINISHED_HOLD)
+            policies[b].reset(agents)
+    assert finished > 0 and ends >= 2  # finished robots were seen, and memories were reset at episode ends
+
+
 @pytest.mark.parametrize("options, words", [
     (["--bc-coef", "-1"], "argument --bc-coef: -1.0 must be a finite number >= 0"),
     (["--bc-coef", "nan"], "argument --bc-coef: nan must be"),
@@ -146,6 +180,8 @@ def test_the_previous_primitive_reaches_the_model_as_learned_policy_builds_it():
      "argument --schema-params: 'controller' needs --action-level behaviours and --engine compiled"),
     (["--explore", "along", "--engine", "compiled"], "argument --explore: 'along' needs --action-level behaviours"),
     (["--explore", "sideways"], "argument --explore: invalid choice"),
+    (["--action-level", "behaviours", "--chain-flags"], "argument --chain-flags: needs --previous-primitive"),
+    (["--action-level", "behaviours", "--leave-tests"], "argument --leave-tests: needs --previous-primitive"),
 ])
 def test_bad_fine_tuning_options_are_one_line_naming_the_argument(options, words, tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
@@ -184,3 +220,19 @@ def test_cli_fine_tunes_the_clone_and_the_model_loads_with_its_card_and_acts(tmp
         assert all(a.shape == (6,) and np.all(np.abs(a) <= 1) for a in actions.values())
         observations, *_ = env.step(actions)
     assert set(policy.choices.tolist()) <= set(range(5))
+
+
+def test_cli_fine_tunes_a_flags_clone_which_keeps_its_card(tmp_path):
+    out = tmp_path / "run"
+    assert train_ppo.main([*TINY, "--chain-flags", "--leave-tests", "--resume", str(FLAGS_CLONE), "--out", str(out),
+                           "--total-steps", "600", "--bc-coef", "1"]) == 0
+    policy = LearnedPolicy.load(out / "model.zip")
+    assert policy.card == LearnedPolicy.load(FLAGS_CLONE).card and policy.card.chain_flags
+    assert policy.model.num_timesteps >= 600
+
+
+def test_a_flags_clone_without_the_flags_options_is_refused_in_one_line(tmp_path, capsys):
+    assert train_ppo.main([*TINY, "--total-steps", "256", "--resume", str(FLAGS_CLONE),
+                           "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: --resume") and "chain_flags=True" in err and len(err.splitlines()) == 1

@@ -70,6 +70,10 @@ class TrainConfig:
                             "VecFrameStack); 1 = the current one only", 1)
     previous_primitive: bool = _arg("behaviours: the input ends with a one-hot of the robot's previous primitive "
                                     "(the controller's memory; the clones have it)", False)
+    chain_flags: bool = _arg("behaviours, with --previous-primitive: then the finished and tail flags "
+                             "(policies.chain_flags; the clones of --memory previous+flags have them)", False)
+    leave_tests: bool = _arg("behaviours, with --previous-primitive: then the previous-lost and folded tests "
+                             "(policies.chain_flags; the clones of --memory previous+flags+tests)", False)
     schema_params: str = _arg("behaviours: the primitives' schema parameters, 'primitives' (the PPO models') or "
                               "'controller' (the reference controller's, as its clones); not 'primitives' needs "
                               "--engine compiled", "primitives", choices=tuple(SCHEMA_PARAMS))
@@ -143,7 +147,8 @@ def env_factory(cfg: TrainConfig, distance: float) -> Callable[[], ParallelEnv]:
 
 def make_vec_env(cfg: TrainConfig, distance: float) -> VecEnv:
     """The training VecEnv at nest-prey distance `distance`: `cfg.copies` envs on `cfg.engine`, under VecMonitor
-    (then PreviousPrimitive with --previous-primitive, VecFrameStack with --frame-stack > 1)."""
+    (then PreviousPrimitive with --previous-primitive, and the chain flags and leave tests when asked; VecFrameStack
+    with --frame-stack > 1)."""
     if cfg.engine == "compiled":
         config = chainenv.make_config(**cfg.env_fields(distance))
         base: VecEnv = EngineVecEnv([config] * cfg.copies, cfg.action_level, cfg.decision_steps, cfg.schema_params,
@@ -152,7 +157,7 @@ def make_vec_env(cfg: TrainConfig, distance: float) -> VecEnv:
         base = ParallelVecEnv(env_factory(cfg, distance), cfg.copies)
     venv: VecEnv = VecMonitor(base)
     if cfg.previous_primitive:
-        venv = PreviousPrimitive(venv)
+        venv = PreviousPrimitive(venv, cfg.chain_flags, cfg.leave_tests)
     return VecFrameStack(venv, cfg.frame_stack) if cfg.frame_stack > 1 else venv
 
 
@@ -224,7 +229,8 @@ def make_model(cfg: TrainConfig, venv: VecEnv) -> RegularisedPPO:
     """A new PPO model carrying its card, or the --resume model after checking it fits this run (TrainError),
     with this run's hyperparameters and fine-tuning schedule (`training.finetune`; plain PPO by default)."""
     card = ModelCard.for_layout(venv.get_attr("layout", indices=0)[0], cfg.action_level, cfg.decision_steps,
-                                cfg.frame_stack, cfg.previous_primitive, cfg.schema_params, cfg.explore)
+                                cfg.frame_stack, cfg.previous_primitive, cfg.schema_params, cfg.explore,
+                                cfg.chain_flags, cfg.leave_tests)
     schedule = FineTuneSchedule(cfg.bc_coef, cfg.bc_decay_steps, cfg.critic_warmup_steps)
     bc_model = cfg.bc_model or cfg.resume
     clone = None
@@ -318,6 +324,10 @@ def _check_behaviour_options(parser: argparse.ArgumentParser, values: dict[str, 
     if values["previous_primitive"] and values["frame_stack"] != 1:
         parser.error("argument --previous-primitive: not with --frame-stack > 1 (a model reads its previous "
                      "primitive once, after the stacked observations)")
+    for name in ("chain_flags", "leave_tests"):
+        if values[name] and not values["previous_primitive"]:
+            parser.error(f"argument --{name.replace('_', '-')}: needs --previous-primitive (the flags follow the "
+                         "previous primitive in the input, as in the clones)")
     for name, default in (("schema_params", "primitives"), ("explore", "orbit")):
         if values[name] != default and (values["action_level"] != "behaviours" or values["engine"] != "compiled"):
             parser.error(f"argument --{name.replace('_', '-')}: {values[name]!r} needs --action-level behaviours "

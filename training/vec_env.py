@@ -18,6 +18,7 @@ from pettingzoo import ParallelEnv
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn, tile_images
 
+from policies.chain_flags import CHAIN_FLAGS, LEAVE_TESTS, NOT_HOLDING, flag_inputs, hold_memory, prey_in_reach
 from policies.learned import previous_one_hot
 
 
@@ -143,40 +144,62 @@ class ParallelVecEnv(VecEnv):
 
 class PreviousPrimitive(VecEnvWrapper):
     """Each slot's observation followed by a one-hot of the primitive its robot chose last (zeros at its episode's
-    first decision): the input of a model whose card says `previous_primitive`, as `LearnedPolicy` builds it when
-    it acts and `training.imitation` when it clones. A terminal observation gets the episode's last choice.
+    first decision) and, when asked, the chain flags and leave tests (`policies.chain_flags`, the finished memory
+    kept from the robot's own choices): the input of a model whose card says `previous_primitive` (and
+    `chain_flags`, `leave_tests`), as `LearnedPolicy` builds it when it acts and `training.imitation` when it
+    clones. A terminal observation gets the episode's last choice and its flags.
 
     The observation space is unbounded, Box(-inf, inf), as the clones' (`training.imitation`), so that PPO can
     continue a clone (SB3 refuses a model whose observation space is not the env's)."""
 
-    def __init__(self, venv: VecEnv) -> None:
+    def __init__(self, venv: VecEnv, chain_flags: bool = False, leave_tests: bool = False) -> None:
         if not isinstance(venv.action_space, Discrete):
             raise ValueError(f"PreviousPrimitive needs behaviour-level (Discrete) actions, not {venv.action_space}")
-        size = venv.observation_space.shape[0] + int(venv.action_space.n)
+        size = (venv.observation_space.shape[0] + int(venv.action_space.n) + (CHAIN_FLAGS if chain_flags else 0)
+                + (LEAVE_TESTS if leave_tests else 0))
         super().__init__(venv, observation_space=Box(-np.inf, np.inf, (size,), dtype=np.float32))
+        self.chain_flags, self.leave_tests = chain_flags, leave_tests
+        self._layout = venv.get_attr("layout", indices=0)[0] if chain_flags or leave_tests else None
         self._previous = np.full(venv.num_envs, -1, dtype=np.int64)
         self._chosen = self._previous.copy()
+        self._hold = np.full(venv.num_envs, NOT_HOLDING, dtype=np.int8)  # `hold_memory` per slot
+        self._observations = np.zeros((venv.num_envs, venv.observation_space.shape[0]), dtype=np.float32)
+        self._prey_near = np.zeros(venv.num_envs, dtype=bool)  # at the observation the choice was made on
 
     def reset(self) -> VecEnvObs:
         self._previous[:] = -1
+        self._hold[:] = NOT_HOLDING
         return self._with_previous(self.venv.reset())
 
     def step_async(self, actions: np.ndarray) -> None:
         self._chosen = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
+        if self.chain_flags:
+            self._prey_near = prey_in_reach(self._observations, self._layout)
         self.venv.step_async(actions)
 
     def step_wait(self) -> VecEnvStepReturn:
         observations, rewards, dones, infos = self.venv.step_wait()
         last = previous_one_hot(self._chosen)
+        hold = hold_memory(self._hold, self._chosen, self._prey_near) if self.chain_flags else self._hold
         for i in np.flatnonzero(dones).tolist():
             terminal = infos[i].get("terminal_observation")
             if terminal is not None:
-                infos[i]["terminal_observation"] = np.concatenate([terminal, last[i]])
+                flags = [columns[0] for columns in self._flags(terminal[None], hold[i:i + 1])]
+                infos[i]["terminal_observation"] = np.concatenate([terminal, last[i], *flags])
         self._previous = np.where(dones, -1, self._chosen)
+        self._hold = np.where(dones, NOT_HOLDING, hold).astype(np.int8)
         return self._with_previous(observations), rewards, dones, infos
 
     def _with_previous(self, observations: np.ndarray) -> np.ndarray:
-        return np.concatenate([observations, previous_one_hot(self._previous)], axis=1).astype(np.float32)
+        self._observations = observations
+        return np.concatenate([observations, previous_one_hot(self._previous), *self._flags(observations, self._hold)],
+                              axis=1).astype(np.float32)
+
+    def _flags(self, observations: np.ndarray, hold: np.ndarray) -> list[np.ndarray]:
+        """[the flag columns] of these observations with the finished memory `hold`, or [] when none are asked."""
+        if not (self.chain_flags or self.leave_tests):
+            return []
+        return [flag_inputs(observations, self._layout, hold, self.chain_flags, self.leave_tests)]
 
 
 def slot_seeds(seed: int | None, num_envs: int, n_agents: int) -> list[int]:
