@@ -17,6 +17,8 @@
 #   results/run_imitation.sh generalist-flags2-compare  # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-small    # session 11: flags2 with a 128 x 128 network (a cheaper forward pass)
 #   results/run_imitation.sh generalist-small-compare  # it against the controller on seeds 0-49 of every setup
+#   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
+#                                                       # the 18 setups' confirmed best pair
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -112,6 +114,19 @@ generalist-best)
             --db "$out/generalist/compare.db" --out "$out/generalist/best_$nxd"
     done
     ;;
+generalist-best18)
+    # session 11: a generalist against the controller with each of the 18 setups' confirmed best pair
+    # (results/fig5_race_look/best_pairs.py: rank 1 of the Fig. 5 table), seeds 0-49, in the DB of its
+    # generalist-VARIANT-compare (the generalist's trials reused)
+    variant=${2:?usage: $0 generalist-best18 VARIANT (flags, flags2, small, ...)}
+    model=models/generalist_${variant}_behaviours.zip
+    learned="policies.learned.from_file:path=$model,digest=sha256-$(sha256sum "$model" | cut -c1-12),deterministic=0"
+    .venv/bin/python results/fig5_race_look/best_pairs.py | while read -r nxd pe pc; do
+        .venv/bin/python -m evaluation compare --policies "reference:p_explore_to_chain=$pe,p_chain_to_explore=$pc" \
+            "$learned" --setups "$nxd" --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" \
+            --no-progress --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant/best_$nxd"
+    done
+    ;;
 best-2.4)
     # session 8: the single-setup recipe (BC seeds 1000-1005, 3 DAgger rounds of 4 seeds, held-out 2000-2001) at
     # (10, 2.4), cloning the controller with that setup's confirmed best pair (2^-4, 2^-7) (results/fig5_race_look/
@@ -176,7 +191,7 @@ generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|gene
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-best18 VARIANT" >&2
     exit 2
     ;;
 esac
