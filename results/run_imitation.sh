@@ -17,6 +17,8 @@
 #   results/run_imitation.sh generalist-flags2-compare  # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-small    # session 11: flags2 with a 128 x 128 network (a cheaper forward pass)
 #   results/run_imitation.sh generalist-small-compare  # it against the controller on seeds 0-49 of every setup
+#   results/run_imitation.sh generalist-tiny     # session 11: the same with a 64 x 64 network
+#   results/run_imitation.sh generalist-tiny-compare   # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
@@ -165,22 +167,23 @@ best-2.4-flags)
     # session 9 ran here, now in run_clone_flags.sh
     bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
-generalist-tests|generalist-flags|generalist-flags2|generalist-small)
+generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-tiny)
     # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
     # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
     # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
-    # (small): flags2 with two hidden layers of 128 instead of 256, a quarter of the forward pass's multiply-adds
+    # (small): flags2 with two hidden layers of 128 instead of 256, a quarter of the forward pass's multiply-adds;
+    # (tiny): with two of 64
     variant=${1#generalist-}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
-    dagger_seeds=1; case "$variant" in flags2|small) dagger_seeds=2 ;; esac
-    net_arch="256 256"; [ "$variant" = small ] && net_arch="128 128"
+    dagger_seeds=1; case "$variant" in flags2|small|tiny) dagger_seeds=2 ;; esac
+    net_arch="256 256"; [ "$variant" = small ] && net_arch="128 128"; [ "$variant" = tiny ] && net_arch="64 64"
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch
     mkdir -p "$out/generalist_$variant"
     cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
     cp "runs/generalist_$variant/model.zip" "models/generalist_${variant}_behaviours.zip"
     ;;
-generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare)
+generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|generalist-tiny-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
     # DB (the code digest changed since generalist-compare); resumable
     variant=${1#generalist-}; variant=${variant%-compare}
@@ -191,7 +194,7 @@ generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|gene
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-best18 VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-best18 VARIANT" >&2
     exit 2
     ;;
 esac
