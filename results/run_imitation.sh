@@ -21,6 +21,7 @@
 #   results/run_imitation.sh generalist-tiny-compare   # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
+#   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -129,6 +130,16 @@ generalist-best18)
             --no-progress --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant/best_$nxd"
     done
     ;;
+generalist-confirm)
+    # session 11: a generalist against the controller with the paper's pair on seeds 50-99 of every setup (no model
+    # was chosen on them), in the DB of its generalist-VARIANT-compare
+    variant=${2:?usage: $0 generalist-confirm VARIANT (flags, small, tiny, ...)}
+    model=models/generalist_${variant}_behaviours.zip
+    learned="policies.learned.from_file:path=$model,digest=sha256-$(sha256sum "$model" | cut -c1-12),deterministic=0"
+    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 50-99 \
+        --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+        --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant/seeds50-99"
+    ;;
 best-2.4)
     # session 8: the single-setup recipe (BC seeds 1000-1005, 3 DAgger rounds of 4 seeds, held-out 2000-2001) at
     # (10, 2.4), cloning the controller with that setup's confirmed best pair (2^-4, 2^-7) (results/fig5_race_look/
@@ -194,7 +205,7 @@ generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|gene
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-best18 VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
     exit 2
     ;;
 esac
