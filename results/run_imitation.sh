@@ -183,13 +183,15 @@ generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-
     # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
     # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
     # (small): flags2 with two hidden layers of 128 instead of 256, a quarter of the forward pass's multiply-adds;
-    # (tiny): with two of 64
+    # (tiny): with two of 64. small and tiny were stopped after their first DAgger round (the session's time; flags2
+    # was stopped after BC), so they run one round here: the same seeds, data and fits as the first two rounds of
+    # three (each round's recording and fit are seeded by the round)
     variant=${1#generalist-}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
-    dagger_seeds=1; case "$variant" in flags2|small|tiny) dagger_seeds=2 ;; esac
+    dagger_seeds=1; rounds=3; case "$variant" in flags2) dagger_seeds=2 ;; small|tiny) dagger_seeds=2; rounds=1 ;; esac
     net_arch="256 256"; [ "$variant" = small ] && net_arch="128 128"; [ "$variant" = tiny ] && net_arch="64 64"
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
-        --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch
+        --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch
     mkdir -p "$out/generalist_$variant"
     cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
     cp "runs/generalist_$variant/model.zip" "models/generalist_${variant}_behaviours.zip"
