@@ -2,12 +2,14 @@
 (issue 13): `python -m benchmarks learned`.
 
 At (N, D) = (10, 1.8), CPU time of this process (`time.process_time`, so other people's load on the shared machine
-counts less), best of REPEATS interleaved blocks: the shipped clone (`models/clone_behaviours_10x1.8.zip`,
-sampled with the floor 0.002, as docs/learning.md evaluates it) on the compiled engine (COMPILED_SEEDS, their first
-COMPILED_SECONDS, one batch) and on the env path (`run_trial`, ENV_SEEDS, their first ENV_SECONDS), and the
-reference controller with the paper's pair on both (the same seeds and seconds as the clone's on each).
-Cost per 10,000 s trial = CPU time per control step x 83,334 (every trial to the limit). The forward pass alone
-(`policies.learned_kernels.forward` over the batch's robots, as the engine calls it) is timed beside them.
+counts less), best of REPEATS interleaved blocks: each of MODELS, sampled as docs/learning.md evaluates it, on the
+compiled engine (COMPILED_SEEDS, their first COMPILED_SECONDS, one batch), the first (the shipped clone,
+`models/clone_behaviours_10x1.8.zip`, two hidden layers of 256) also on the env path (`run_trial`, ENV_SEEDS, their
+first ENV_SECONDS), and the reference controller with the paper's pair on both (the same seeds and seconds as the
+clone's on each). MODELS' others, the generalists with two layers of 128 and of 64, show what the network's size
+costs.
+Cost per 10,000 s trial = CPU time per control step x 83,334 (every trial to the limit). Each model's forward pass
+alone (`policies.learned_kernels.forward` over the batch's robots, as the engine calls it) is timed beside them.
 """
 
 from __future__ import annotations
@@ -28,7 +30,10 @@ from policies import learned_kernels as lk
 from policies.learned import file_digest
 
 SETUP = Setup(10, 1.8)
-MODEL = Path(__file__).resolve().parents[1] / "models" / "clone_behaviours_10x1.8.zip"
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+MODELS = {"clone": ("clone_behaviours_10x1.8.zip", {"min_probability": 0.002}),  # name: file, sampling options
+          "generalist 128 x 128": ("generalist_small_behaviours.zip", {}),
+          "generalist 64 x 64": ("generalist_tiny_behaviours.zip", {})}
 COMPILED_SEEDS = range(16)
 COMPILED_SECONDS = 1000.0
 ENV_SEEDS = range(2)
@@ -38,9 +43,12 @@ FORWARD_CALLS = 200
 INPUT_SECONDS = 200.0
 
 
-def clone_spec() -> PolicySpec:
-    return PolicySpec(LEARNED_POLICY, {"path": str(MODEL), "digest": file_digest(MODEL)[:19], "deterministic": 0,
-                                       "min_probability": 0.002})
+def model_spec(name: str) -> PolicySpec:
+    """The spec of MODELS[name], sampled, as docs/learning.md evaluates it."""
+    file, options = MODELS[name]
+    path = MODELS_DIR / file
+    return PolicySpec(LEARNED_POLICY, {"path": str(path), "digest": file_digest(path)[:19], "deterministic": 0,
+                                       **options})
 
 
 def _compiled_block(learned: PolicySpec | None) -> float:
@@ -80,32 +88,36 @@ def _forward_per_env_step(spec: PolicySpec) -> float:
 
 
 def run() -> str:
-    spec = clone_spec()
-    for learned in (spec, None):  # compile (or load) the loops before timing
+    specs = {name: model_spec(name) for name in MODELS}
+    for learned in (*specs.values(), None):  # compile (or load) the loops before timing
         run_compiled([EngineTrial(SETUP, 0, time_limit=1.0, learned=learned)])
-    blocks: dict[str, list[float]] = {"clone, compiled": [], "reference, compiled": [], "clone, env": [],
-                                      "reference, env": []}
+    clone = specs["clone"]
+    blocks: dict[str, list[float]] = {f"{name}, compiled": [] for name in specs}
+    blocks |= {"reference, compiled": [], "clone, env": [], "reference, env": []}
     for _ in range(REPEATS):
-        blocks["clone, compiled"].append(_compiled_block(spec))
+        for name, spec in specs.items():
+            blocks[f"{name}, compiled"].append(_compiled_block(spec))
         blocks["reference, compiled"].append(_compiled_block(None))
-        blocks["clone, env"].append(_env_block(spec))
+        blocks["clone, env"].append(_env_block(clone))
         blocks["reference, env"].append(_env_block(PolicySpec("reference")))
     best = {name: min(values) for name, values in blocks.items()}
-    forward = _forward_per_env_step(spec)
     reference = best["reference, compiled"]
     rows = [[name, f"{1e6 * per_step:.1f}", f"{per_step * TRIAL_STEPS:,.1f}", f"{per_step / reference:.2f}",
              f"{per_step / best['clone, compiled']:.2f}"] for name, per_step in best.items()]
-    rows.append(["  of which the clone's forward pass (compiled)", f"{1e6 * forward:.1f}",
-                 f"{forward * TRIAL_STEPS:,.1f}", f"{forward / reference:.2f}", ""])
+    for name, spec in specs.items():
+        forward = _forward_per_env_step(spec)
+        rows.append([f"  of which the {name}'s forward pass (compiled)", f"{1e6 * forward:.1f}",
+                     f"{forward * TRIAL_STEPS:,.1f}", f"{forward / reference:.2f}", ""])
+    models = "; ".join(f"{name}: {file}, sampled" + "".join(f", {key} {value}" for key, value in options.items())
+                       for name, (file, options) in MODELS.items())
     return table(f"A learned policy's trial, (N, D) = {SETUP.n_robots, SETUP.prey_distance} (CPU time, best of "
                  f"{REPEATS} interleaved blocks)",
                  ["policy, engine", "CPU us / control step", "CPU s per 10,000 s trial (to the limit)",
                   "/ reference, compiled", "/ clone, compiled"], rows) \
         + (f"\nBlocks: compiled {len(COMPILED_SEEDS)} trials of {COMPILED_SECONDS:g} s in one batch; env path "
-           f"{len(ENV_SEEDS)} trials of {ENV_SECONDS:g} s. The clone: {MODEL.name}, sampled, min_probability 0.002; "
+           f"{len(ENV_SEEDS)} trials of {ENV_SECONDS:g} s. Models: {models}; "
            f"the reference: the paper's pair {PAPER_PAIR}. The forward pass: {FORWARD_CALLS} calls over "
            f"{len(COMPILED_SEEDS) * SETUP.n_robots} robots' inputs at {INPUT_SECONDS:g} s, per env.\n")
-
 
 if __name__ == "__main__":
     print(run())
