@@ -32,6 +32,8 @@ clone=models/clone_behaviours_10x1.8.zip
 generalist=models/generalist_behaviours.zip
 ALL18="5x0.6 5x1.2 5x1.8 10x0.6 10x1.2 10x1.8 10x2.4 10x3.0 15x0.6 15x1.2 15x1.8 15x2.4 15x3.0 20x0.6 20x1.2 20x1.8"
 ALL18="$ALL18 20x2.4 20x3.0"
+# a sampled learned model's spec, pinned to its file's digest (as results/run_finetune.sh)
+spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=0"; }
 case "${1:-}" in
 train)
     .venv/bin/python -m training.imitation --out runs/clone_prev_10x1.8 --memory previous
@@ -47,7 +49,7 @@ compare)
     # the paper's pair exactly (policies.PAPER_PAIR: 2^-3, 2^-8); the clone samples its primitives (deterministic=0),
     # seeded by the trial's policy seed
     reference="reference:p_explore_to_chain=0.125,p_chain_to_explore=0.00390625"
-    learned="policies.learned.from_file:path=$clone,digest=sha256-$(sha256sum "$clone" | cut -c1-12),deterministic=0"
+    learned=$(spec "$clone")
     for setup in "10x1.8 0-9" "10x0.6 0-4"; do
         read -r nxd seeds <<< "$setup"
         .venv/bin/python -m evaluation compare --policies "$reference" "$learned" --setups "$nxd" --seeds "$seeds" \
@@ -59,14 +61,14 @@ floor)
     # The sampling floor was added to policies/learned.py after the comparison above had run, which changed the code
     # version, so its trials are in a DB of their own (the controller's code is the same; the clone's differs by
     # the floor only)
-    learned="policies.learned.from_file:path=$clone,digest=sha256-$(sha256sum "$clone" | cut -c1-12),deterministic=0"
+    learned=$(spec "$clone")
     .venv/bin/python -m evaluation compare --policies "$learned,min_probability=0.002" --setups 10x1.8 --seeds 0-9 \
         --time-limit 10000 --db "$out/floor.db" --out "$out/floor" --workers 1 --no-progress
     ;;
 fresh)
     # session 5: the floored clone on fresh seeds against today's controller (since the explore change), compiled
     # engine; made by commit 0cc4d3e (run from a worktree of it to resume)
-    learned="policies.learned.from_file:path=$clone,digest=sha256-$(sha256sum "$clone" | cut -c1-12),deterministic=0"
+    learned=$(spec "$clone")
     .venv/bin/python -m evaluation compare --policies reference "$learned,min_probability=0.002" \
         --setups 10x1.8 10x2.4 --seeds 10-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
         --db "$out/compiled_seeds10-49/compare.db" --out "$out/compiled_seeds10-49"
@@ -79,7 +81,7 @@ along)
     cp runs/clone_along_10x1.8/model.zip "$along"
     mkdir -p "$out/along"
     cp runs/clone_along_10x1.8/imitation.json "$out/along/clone_along_training.json"
-    learned="policies.learned.from_file:path=$along,digest=sha256-$(sha256sum "$along" | cut -c1-12),deterministic=0"
+    learned=$(spec "$along")
     .venv/bin/python -m evaluation compare --policies reference "$learned" "$learned,min_probability=0.002" \
         --setups 10x1.8 10x2.4 --seeds 0-49 --time-limit 10000 --engine compiled --workers 2 --no-progress \
         --db "$out/along/compare.db" --out "$out/along"
@@ -97,7 +99,7 @@ generalist)
 generalist-compare)
     # the generalist (sampling its primitives) against the controller with the paper's pair, seeds 0-49 of each of
     # the 18 setups, compiled engine; resumable
-    learned="policies.learned.from_file:path=$generalist,digest=sha256-$(sha256sum "$generalist" | cut -c1-12),deterministic=0"
+    learned=$(spec "$generalist")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/generalist/compare.db" --out "$out/generalist"
@@ -106,7 +108,7 @@ generalist-best)
     # the generalist against the controller with each setup's confirmed best pair (results/fig5_race_look/race.md,
     # "Confirmed leaders", session 7: the setups the race had finished), the same seeds and DB; the generalist's
     # trials are the ones generalist-compare stored
-    learned="policies.learned.from_file:path=$generalist,digest=sha256-$(sha256sum "$generalist" | cut -c1-12),deterministic=0"
+    learned=$(spec "$generalist")
     R="reference:p_explore_to_chain"
     for best in "10x1.8 0.125 0.015625" "10x2.4 0.0625 0.0078125" "5x0.6 0.00390625 0.0009765625" \
                 "10x0.6 0.001953125 0.0009765625" "15x0.6 0.00390625 0.0009765625" "20x0.6 0.0625 0.001953125" \
@@ -123,7 +125,7 @@ generalist-best18)
     # generalist-VARIANT-compare (the generalist's trials reused)
     variant=${2:?usage: $0 generalist-best18 VARIANT (flags, flags2, small, ...)}
     model=models/generalist_${variant}_behaviours.zip
-    learned="policies.learned.from_file:path=$model,digest=sha256-$(sha256sum "$model" | cut -c1-12),deterministic=0"
+    learned=$(spec "$model")
     .venv/bin/python results/fig5_race_look/best_pairs.py | while read -r nxd pe pc; do
         .venv/bin/python -m evaluation compare --policies "reference:p_explore_to_chain=$pe,p_chain_to_explore=$pc" \
             "$learned" --setups "$nxd" --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" \
@@ -135,7 +137,7 @@ generalist-confirm)
     # was chosen on them), in the DB of its generalist-VARIANT-compare
     variant=${2:?usage: $0 generalist-confirm VARIANT (flags, small, tiny, ...)}
     model=models/generalist_${variant}_behaviours.zip
-    learned="policies.learned.from_file:path=$model,digest=sha256-$(sha256sum "$model" | cut -c1-12),deterministic=0"
+    learned=$(spec "$model")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 50-99 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant/seeds50-99"
@@ -150,7 +152,7 @@ best-2.4)
     cp runs/clone_best_10x2.4/model.zip "$best"
     mkdir -p "$out/best_10x2.4"
     cp runs/clone_best_10x2.4/imitation.json "$out/best_10x2.4/clone_best_training.json"
-    learned="policies.learned.from_file:path=$best,digest=sha256-$(sha256sum "$best" | cut -c1-12),deterministic=0"
+    learned=$(spec "$best")
     .venv/bin/python -m evaluation compare --policies reference \
         "reference:p_explore_to_chain=0.0625,p_chain_to_explore=0.0078125" "$learned" --setups 10x2.4 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
@@ -161,7 +163,7 @@ best-2.4-floor)
     # the rule of the floor above, half of the copied pair's P(c->e), fixed before the run), the same seeds and DB;
     # then why its paths break (env path, seeds 0-5, 6,000 s)
     best=models/clone_best_behaviours_10x2.4.zip
-    learned="policies.learned.from_file:path=$best,digest=sha256-$(sha256sum "$best" | cut -c1-12),deterministic=0"
+    learned=$(spec "$best")
     .venv/bin/python -m evaluation compare --policies reference \
         "reference:p_explore_to_chain=0.0625,p_chain_to_explore=0.0078125" "$learned" "$learned,min_probability=0.00390625" \
         --setups 10x2.4 --seeds 0-49 --time-limit 10000 --engine compiled --workers 1 --no-progress \
@@ -201,7 +203,7 @@ generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|gene
     # DB (the code digest changed since generalist-compare); resumable
     variant=${1#generalist-}; variant=${variant%-compare}
     model=models/generalist_${variant}_behaviours.zip
-    learned="policies.learned.from_file:path=$model,digest=sha256-$(sha256sum "$model" | cut -c1-12),deterministic=0"
+    learned=$(spec "$model")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
