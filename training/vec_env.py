@@ -184,22 +184,23 @@ class PreviousPrimitive(VecEnvWrapper):
         for i in np.flatnonzero(dones).tolist():
             terminal = infos[i].get("terminal_observation")
             if terminal is not None:
-                flags = [columns[0] for columns in self._flags(terminal[None], hold[i:i + 1])]
-                infos[i]["terminal_observation"] = np.concatenate([terminal, last[i], *flags])
+                flags = self._flags(terminal[None], hold[i:i + 1])[0]
+                infos[i]["terminal_observation"] = np.concatenate([terminal, last[i], flags])
         self._previous = np.where(dones, -1, self._chosen)
         self._hold = np.where(dones, NOT_HOLDING, hold).astype(np.int8)
         return self._with_previous(observations), rewards, dones, infos
 
     def _with_previous(self, observations: np.ndarray) -> np.ndarray:
         self._observations = observations
-        return np.concatenate([observations, previous_one_hot(self._previous), *self._flags(observations, self._hold)],
+        return np.concatenate([observations, previous_one_hot(self._previous), self._flags(observations, self._hold)],
                               axis=1).astype(np.float32)
 
-    def _flags(self, observations: np.ndarray, hold: np.ndarray) -> list[np.ndarray]:
-        """[the flag columns] of these observations with the finished memory `hold`, or [] when none are asked."""
+    def _flags(self, observations: np.ndarray, hold: np.ndarray) -> np.ndarray:
+        """(n, k) float32 flag columns of these observations with the finished memory `hold`; k = 0 when none are
+        asked."""
         if not (self.chain_flags or self.leave_tests):
-            return []
-        return [flag_inputs(observations, self._layout, hold, self.chain_flags, self.leave_tests)]
+            return np.zeros((len(observations), 0), dtype=np.float32)
+        return flag_inputs(observations, self._layout, hold, self.chain_flags, self.leave_tests)
 
 
 def slot_seeds(seed: int | None, num_envs: int, n_agents: int) -> list[int]:
