@@ -10,25 +10,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import runpy
 import sqlite3
-import subprocess
-import sys
 from pathlib import Path
 
+from evaluation.setups import parse_setup
 from policies import PAPER_PAIR
 
 BEST_PAIRS = Path(__file__).resolve().parents[1] / "fig5_race_look" / "best_pairs.py"
 
 
 def best_pairs() -> dict[tuple[int, float], tuple[float, float]]:
-    """(N, D) -> the setup's confirmed best pair, as results/fig5_race_look/best_pairs.py prints them."""
-    lines = subprocess.run([sys.executable, str(BEST_PAIRS)], check=True, capture_output=True, text=True).stdout
-    pairs = {}
-    for line in lines.splitlines():
-        label, pe, pc = line.split()
-        n, d = label.split("x")
-        pairs[(int(n), float(d))] = (float(pe), float(pc))
-    return pairs
+    """(N, D) -> the setup's confirmed best pair (results/fig5_race_look/best_pairs.py)."""
+    labelled = runpy.run_path(str(BEST_PAIRS))["best_pairs"]()
+    return {(setup.n_robots, setup.prey_distance): pair
+            for setup, pair in ((parse_setup(label), pair) for label, pair in labelled.items())}
 
 
 def main() -> None:
@@ -58,14 +54,11 @@ def main() -> None:
           "(pp) | generalist - best pair (pp) |")
     print("|---|---|---|---|---|---|")
     for n, d in sorted({(n, d) for _, n, d in results}, key=lambda s: (s[1], s[0])):
-        cells, learned = [], results.get(("learned", n, d), {})
+        cells, diffs, learned = [], [], results.get(("learned", n, d), {})
         for kind in ("paper", "best"):
             found = results.get((kind, n, d), {})
             cells.append(str(sum(found.values())) if found else "")
-        diffs = []
-        for kind in ("paper", "best"):
-            found = results.get((kind, n, d), {})
-            seeds = sorted(set(found) & set(learned))
+            seeds = set(found) & set(learned)
             diffs.append(f"{100 * sum(learned[s] - found[s] for s in seeds) / len(seeds):+.0f}" if seeds else "")
         print(f"| ({n}, {d:.1f}) | {cells[0]} | {cells[1]} | {sum(learned.values()) if learned else ''} | "
               f"{diffs[0]} | {diffs[1]} |")
