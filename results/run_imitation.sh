@@ -19,6 +19,9 @@
 #   results/run_imitation.sh generalist-small-compare  # it against the controller on seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-tiny     # session 11: the same with a 64 x 64 network
 #   results/run_imitation.sh generalist-tiny-compare   # it against the controller on seeds 0-49 of every setup
+#   results/run_imitation.sh generalist-small-focus  # session 12: small with more learner-driven data at D >= 2.4
+#   results/run_imitation.sh generalist-tiny-focus   # session 12: tiny with the same
+#   results/run_imitation.sh generalist-small-focus-compare|generalist-tiny-focus-compare  # seeds 0-49 of every setup
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
 #   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
@@ -180,28 +183,37 @@ best-2.4-flags)
     # session 9 ran here, now in run_clone_flags.sh
     bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
-generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-tiny)
+generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-tiny|generalist-small-focus|\
+generalist-tiny-focus)
     # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
     # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
     # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
     # (small): flags2 with two hidden layers of 128 instead of 256, a quarter of the forward pass's multiply-adds;
     # (tiny): with two of 64. small and tiny were stopped after their first DAgger round (the session's time; flags2
     # was stopped after BC), so they run one round here: the same seeds, data and fits as the first two rounds of
-    # three (each round's recording and fit are seeded by the round)
-    variant=${1#generalist-}
+    # three (each round's recording and fit are seeded by the round); session 12 (small-focus, tiny-focus): small
+    # and tiny with two more learner-driven episodes (seeds 1003-1004) on each D >= 2.4 setup, where they fall short:
+    # the same BC and the same first four seeds' episodes as small and tiny, plus those
+    variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
-    dagger_seeds=1; rounds=3; case "$variant" in flags2) dagger_seeds=2 ;; small|tiny) dagger_seeds=2; rounds=1 ;; esac
-    net_arch="256 256"; [ "$variant" = small ] && net_arch="128 128"; [ "$variant" = tiny ] && net_arch="64 64"
+    dagger_seeds=1; rounds=3; focus=()
+    case "$variant" in flags2) dagger_seeds=2 ;; small|tiny) dagger_seeds=2; rounds=1 ;; esac
+    case "$variant" in *_focus) dagger_seeds=2; rounds=1
+        focus=(--focus-setups 10x2.4 15x2.4 20x2.4 10x3.0 15x3.0 20x3.0 --focus-seeds 2) ;; esac
+    net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
-        --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch
+        --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
+        "${focus[@]}"
     mkdir -p "$out/generalist_$variant"
     cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
     cp "runs/generalist_$variant/model.zip" "models/generalist_${variant}_behaviours.zip"
     ;;
-generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|generalist-tiny-compare)
+generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|\
+generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
-    # DB (the code digest changed since generalist-compare); resumable
-    variant=${1#generalist-}; variant=${variant%-compare}
+    # DB (the code digest changed since generalist-compare); resumable. The focus variants' DBs began as copies of
+    # generalist_small's with only the controller's trials kept (the same code digest: they are reused)
+    variant=${1#generalist-}; variant=${variant%-compare}; variant=${variant//-/_}
     model=models/generalist_${variant}_behaviours.zip
     learned=$(spec "$model")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
@@ -209,7 +221,7 @@ generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|gene
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
     exit 2
     ;;
 esac

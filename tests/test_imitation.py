@@ -138,7 +138,8 @@ def test_sampling_with_a_probability_floor_never_draws_a_rare_primitive():
 
 def test_a_clone_across_setups_learns_from_each_and_reports_its_agreement_per_setup(tmp_path):
     """`--setups` with two group sizes: every seed runs on both (rows of 4 and of 6 robots a step, each part
-    featurised with its own N), the held-out agreement comes per setup, and the clone acts at either N."""
+    featurised with its own N), `--focus-setups` gives one of them an extra learner-driven seed, the held-out agreement
+    comes per setup, and the clone acts at either N."""
     import json
 
     from training.imitation import train
@@ -146,12 +147,16 @@ def test_a_clone_across_setups_learns_from_each_and_reports_its_agreement_per_se
     cfg, _ = parse_args(["--out", str(tmp_path), "--setups", "4x0.6", "6x1.2", "--bc-seeds", "1000", "--bc-time",
                          "30", "--dagger-rounds", "1", "--dagger-seeds", "1", "--dagger-time", "12",
                          "--heldout-seeds", "2000", "--heldout-time", "12", "--every", "1", "--epochs", "1",
-                         "--net-arch", "16"])
+                         "--net-arch", "16", "--focus-setups", "6x1.2", "--focus-seeds", "1"])
     train(cfg)
     log = json.loads((tmp_path / "imitation.json").read_text())
     bc = record(4, 0.6, [1000], 30.0), record(6, 1.2, [1000], 30.0)
     assert log["rounds"][0]["rows"] == len(bc[0]) + len(bc[1]), "each setup's episodes, all their rows"
-    assert log["rounds"][1]["rows"] > log["rounds"][0]["rows"], "DAgger added the learner's episodes on both"
+    assert log["rounds"][1]["learner_seeds"] == {"every_setup": [1001], "focus_setups": [1002]}
+    # no episode this short succeeds, so the learner's run as long as the controller's would
+    driven = len(record(4, 0.6, [1001], 12.0)) + len(record(6, 1.2, [1001], 12.0)) + len(record(6, 1.2, [1002], 12.0))
+    assert log["rounds"][1]["learner_states_before_training"]["rows"] == driven, "seed 1002 on the focus setup only"
+    assert log["rounds"][1]["rows"] == log["rounds"][0]["rows"] + driven, "DAgger added the learner's episodes"
     per_setup = log["rounds"][-1]["heldout"]["per_setup"]
     assert set(per_setup) == {"4x0.6", "6x1.2"}
     assert per_setup["4x0.6"]["rows"] == len(record(4, 0.6, [2000], 12.0))

@@ -24,7 +24,8 @@ folded).
 
 Across setups (`--setups`, several): every seed of every round runs on each setup, so one clone learns the
 controller's decisions at every N and D it meets (the observation does not depend on N); the held-out agreement is
-reported per setup too.
+reported per setup too. `--focus-setups 10x2.4 ... --focus-seeds K` gives the named setups K more learner-driven
+episodes a round (on the seeds after the round's others): where the clone falls short, more of its own states there.
 
 Writes OUT/model.zip and OUT/imitation.json (the config, per-round data sizes, losses, held-out agreement, wall time).
 With --agreement-only, measures OUT/model.zip's agreement on the held-out episodes again (OUT/agreement.json).
@@ -78,6 +79,10 @@ class ImitationConfig:
     dagger_rounds: int = _arg("DAgger rounds after behaviour cloning (0 = BC only)", 3)
     dagger_seeds: int = _arg("learner-driven episodes per round, on the seeds after the BC ones", 4)
     dagger_time: float = _arg("seconds per learner-driven episode", 2000.0)
+    focus_setups: tuple[str, ...] = _arg("setups (of --setups) that get --focus-seeds more learner-driven episodes "
+                                         "a round, where the clone needs more of its own states", ())
+    focus_seeds: int = _arg("extra learner-driven episodes per round on each focus setup, on the seeds after the "
+                            "round's others", 0)
     heldout_seeds: tuple[int, ...] = _arg("env seeds of the held-out episodes the agreement is measured on",
                                           (2000, 2001))
     heldout_time: float = _arg("seconds per held-out episode", 2000.0)
@@ -227,7 +232,12 @@ def train(cfg: ImitationConfig) -> Path:
             learner = LearnedPolicy(model, card, deterministic=False)
             seeds = list(range(next_seed, next_seed + cfg.dagger_seeds))
             next_seed += cfg.dagger_seeds
+            focus_seeds = list(range(next_seed, next_seed + cfg.focus_seeds))
+            next_seed += cfg.focus_seeds
             driven = _record(setups, seeds, cfg.dagger_time, cfg.pair, learner=learner)
+            if focus_seeds:
+                driven += _record(_setups(cfg, cfg.focus_setups), focus_seeds, cfg.dagger_time, cfg.pair,
+                                  learner=learner)
             learner_heldout = agreement(model, *_join(driven, card))
             data += [(setup, _thin(part, cfg.every, setup.n_robots)) for setup, part in driven]
         inputs, labels, _ = _join(data, card)
@@ -236,6 +246,7 @@ def train(cfg: ImitationConfig) -> Path:
                  "losses": losses, "heldout": _agreements(model, heldout, card), "wall_s": time.time() - started}
         if round_index:  # the learner's own states of this round, labelled, before it trained on them
             entry["learner_states_before_training"] = learner_heldout
+            entry["learner_seeds"] = {"every_setup": seeds, "focus_setups": focus_seeds}
         log["rounds"].append(entry)
         print(json.dumps({k: v for k, v in entry.items() if k not in ("losses", "heldout")}
                          | {"heldout_agreement": entry["heldout"]["agreement"]}), flush=True)
@@ -245,8 +256,9 @@ def train(cfg: ImitationConfig) -> Path:
     return path
 
 
-def _setups(cfg: ImitationConfig) -> list[Setup]:
-    return [parse_setup(text) for text in cfg.setups]
+def _setups(cfg: ImitationConfig, texts: tuple[str, ...] | None = None) -> list[Setup]:
+    """The config's setups (or `texts`), parsed."""
+    return [parse_setup(text) for text in (cfg.setups if texts is None else texts)]
 
 
 def _jsonable(cfg: ImitationConfig) -> dict[str, Any]:
@@ -266,7 +278,8 @@ def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
             continue
         value, option = getattr(defaults, f.name), "--" + f.name.replace("_", "-")
         if isinstance(value, tuple):
-            parser.add_argument(option, type=type(value[0]), nargs="+", default=value, help=f.metadata["help"])
+            parser.add_argument(option, type=type(value[0]) if value else str, nargs="+", default=value,
+                                help=f.metadata["help"])
         else:
             parser.add_argument(option, type=type(value), default=value, help=f.metadata["help"],
                                 choices=tuple(MEMORIES) if f.name == "memory" else None)
@@ -278,10 +291,15 @@ def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
             parse_setup(text)
         except ValueError as error:
             parser.error(f"argument --setups: {error}")
+    strays = [text for text in args["focus_setups"] if text not in args["setups"]]
+    if strays:
+        parser.error(f"argument --focus-setups: {' '.join(strays)} not among --setups")
+    if bool(args["focus_setups"]) != bool(args["focus_seeds"]):
+        parser.error("arguments --focus-setups and --focus-seeds: give both or neither")
     if len(args["pair"]) != 2 or not all(0 < p <= 1 for p in args["pair"]):
         parser.error(f"argument --pair: give two probabilities P(e->c) P(c->e) in (0, 1], got {args['pair']}")
     for name, value in args.items():
-        smallest = 0 if name == "dagger_rounds" else 1e-12  # seeds may be anything; other numbers are sizes
+        smallest = 0 if name in ("dagger_rounds", "focus_seeds") else 1e-12  # seeds: anything; other numbers: sizes
         if isinstance(value, (int, float)) and name != "seed" and value < smallest:
             parser.error(f"argument --{name.replace('_', '-')}: must be {'>= 0' if smallest == 0 else 'positive'}, "
                          f"got {value}")
