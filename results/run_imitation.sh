@@ -137,13 +137,15 @@ generalist-best18)
     ;;
 generalist-confirm)
     # session 11: a generalist against the controller with the paper's pair on seeds 50-99 of every setup (no model
-    # was chosen on them), in the DB of its generalist-VARIANT-compare
+    # was chosen on them), in the DB of its generalist-VARIANT-compare or in DB (session 12's tiny_focus:
+    # DB=results/learning/imitation/generalist_tiny_focus/confirm.db, begun with the controller's trials only, so that
+    # it ran beside the compare)
     variant=${2:?usage: $0 generalist-confirm VARIANT (flags, small, tiny, ...)}
     model=models/generalist_${variant}_behaviours.zip
     learned=$(spec "$model")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 50-99 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
-        --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant/seeds50-99"
+        --db "${DB:-$out/generalist_$variant/compare.db}" --out "$out/generalist_$variant/seeds50-99"
     ;;
 best-2.4)
     # session 8: the single-setup recipe (BC seeds 1000-1005, 3 DAgger rounds of 4 seeds, held-out 2000-2001) at
@@ -193,7 +195,9 @@ generalist-tiny-focus)
     # was stopped after BC), so they run one round here: the same seeds, data and fits as the first two rounds of
     # three (each round's recording and fit are seeded by the round); session 12 (small-focus, tiny-focus): small
     # and tiny with two more learner-driven episodes (seeds 1003-1004) on each D >= 2.4 setup, where they fall short:
-    # the same BC and the same first four seeds' episodes as small and tiny, plus those
+    # the same BC and the same first four seeds' episodes as small and tiny, plus those. Run side by side on the 23 GB
+    # machine, small-focus was killed for memory (16.5 GB resident, tiny-focus 7.9 GB) near its round's end: run it
+    # alone
     variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
     dagger_seeds=1; rounds=3; focus=()
