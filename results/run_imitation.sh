@@ -196,8 +196,9 @@ generalist-tiny-focus)
     # three (each round's recording and fit are seeded by the round); session 12 (small-focus, tiny-focus): small
     # and tiny with two more learner-driven episodes (seeds 1003-1004) on each D >= 2.4 setup, where they fall short:
     # the same BC and the same first four seeds' episodes as small and tiny, plus those. Run side by side on the 23 GB
-    # machine, small-focus was killed for memory (16.5 GB resident, tiny-focus 7.9 GB) near its round's end: run it
-    # alone
+    # machine, small-focus was killed for memory (16.5 GB resident, tiny-focus 7.9 GB) near its round's end, when the
+    # agreement on the learner's 9.6 M unthinned rows ran as one forward pass; that pass now goes 65,536 rows at a
+    # time (about 1 KB a row less at 128 x 128), not yet rerun
     variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
     dagger_seeds=1; rounds=3; focus=()

@@ -117,6 +117,18 @@ def assert_same_actions(env, observations: dict, first, second, steps: int) -> N
         observations, *_ = env.step(a)
 
 
+def test_probabilities_a_chunk_at_a_time_are_those_of_one_pass():
+    """`probabilities` splits its forward pass (to bound memory) without changing what it computes."""
+    from training.imitation import probabilities
+
+    model = make_model(_card("previous+flags"), (16, 16))
+    inputs = np.random.default_rng(0).random((50, _card("previous+flags").input_size), dtype=np.float32)
+    whole = probabilities(model, inputs, chunk=len(inputs))
+    assert whole.shape == (50, len(Primitive))
+    np.testing.assert_allclose(probabilities(model, inputs, chunk=7), whole, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(whole.sum(axis=1), 1.0, rtol=1e-5)
+
+
 def test_cli_refuses_a_non_positive_size():
     with pytest.raises(SystemExit):
         parse_args(["--out", "x", "--epochs", "0"])

@@ -153,14 +153,21 @@ def fit(model: PPO, inputs: np.ndarray, labels: np.ndarray, epochs: int, batch_s
     return losses
 
 
+def probabilities(model: PPO, inputs: np.ndarray, chunk: int = 65_536) -> np.ndarray:
+    """(m, primitives) the policy's probabilities for each input row, `chunk` rows at a time: one forward pass over
+    a round's millions of rows would hold every layer's activations at once (some 1 KB a row at 128 x 128)."""
+    with torch.no_grad():
+        parts = [model.policy.get_distribution(torch.as_tensor(inputs[start:start + chunk], dtype=torch.float32))
+                 .distribution.probs.numpy() for start in range(0, max(len(inputs), 1), chunk)]
+    return np.concatenate(parts)
+
+
 def agreement(model: PPO, inputs: np.ndarray, labels: np.ndarray, previous: np.ndarray) -> dict[str, Any]:
     """How often the clone's most likely primitive is the controller's label: on all rows, on the rows where the
     controller switched primitive (label != previous), per label and per switch (with the clone's mean probability
     of the switch: the controller joins a chain at its tail with P(e->c) per step, which no most-likely choice
     reproduces); plus the mean log-likelihood."""
-    with torch.no_grad():
-        distribution = model.policy.get_distribution(torch.as_tensor(inputs, dtype=torch.float32))
-        probs = distribution.distribution.probs.numpy()
+    probs = probabilities(model, inputs)
     best = probs.argmax(axis=1)
     hit = best == labels
     switched = labels != previous
