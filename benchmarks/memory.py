@@ -1,5 +1,6 @@
 """Memory: peak RSS of one env at N = 20, RSS growth over 1,000 resets and over one 10,000 s trial, and over 1,000
-batches of the compiled engine.
+batches of the compiled engine; and what a clone's agreement over 3 M rows adds to the peak, chunked (as
+`training.imitation.probabilities` runs it) and in one forward pass (the train extra).
 
 Each measurement runs in a fresh interpreter (`python -m benchmarks.memory --child WHAT`), reading VmRSS from
 /proc/self/status and the peak from getrusage (Linux). The long run is one full trial length, 83,334 control
@@ -8,6 +9,7 @@ steps, at N = 10 with random actions (the controller would take minutes; the env
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import resource
 import subprocess
@@ -18,6 +20,7 @@ from benchmarks.common import table
 TRIAL_STEPS = 83_334
 ENGINE_BATCHES = 1000
 ENGINE_WARMUP = 50
+AGREEMENT_ROWS = 3_000_000
 
 
 def _rss_mb() -> float:
@@ -76,7 +79,26 @@ def _child(what: str) -> dict:
         for _ in range(ENGINE_BATCHES):
             run_compiled(trials)
         return {"start MB": start, "end MB": _rss_mb()}
+    if what.startswith("agreement"):
+        return _agreement_peak(chunked=what == "agreement-chunked")
     raise ValueError(what)
+
+
+def _agreement_peak(chunked: bool) -> dict:
+    """Peak RSS added by the primitive probabilities of a 128 x 128 clone over AGREEMENT_ROWS random input rows."""
+    import numpy as np
+
+    import chainenv
+    from policies.learned import ModelCard
+    from training.imitation import make_model, probabilities
+
+    card = ModelCard.for_layout(chainenv.parallel_env().layout, "behaviours", previous_primitive=True,
+                                schema_params="controller", chain_flags=True)
+    model = make_model(card, (128, 128))
+    inputs = np.random.default_rng(0).random((AGREEMENT_ROWS, card.input_size), dtype=np.float32)
+    before = _peak_mb()
+    probabilities(model, inputs, **({} if chunked else {"chunk": len(inputs)}))
+    return {"inputs MB": inputs.nbytes / 2**20, "added MB": _peak_mb() - before}
 
 
 def _run_child(what: str) -> dict:
@@ -104,8 +126,20 @@ def run() -> str:
             [f"one 10,000 s trial ({TRIAL_STEPS:,} steps, N = 10, random actions, from step 1,000)",
              f"{trial['end MB'] - trial['start MB']:+.2f} MB",
              f"{trial['start MB']:.1f} -> {trial['end MB']:.1f} MB (max {trial['max MB']:.1f})"],
-            memory_row(engine)]
+            memory_row(engine), *_agreement_rows()]
     return table("Memory (RSS)", ["measure", "value", "detail"], rows)
+
+
+def _agreement_rows() -> list[list[str]]:
+    """The clone-agreement rows, or one saying they need the train extra."""
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return [["clone agreement over 3 M rows", "skipped", "needs the train extra (stable-baselines3, torch)"]]
+    rows = []
+    for what, label in (("agreement-chunked", "65,536 rows a pass"), ("agreement-whole", "one pass")):
+        measured = _run_child(what)
+        rows.append([f"clone agreement, 128 x 128, {AGREEMENT_ROWS:,} rows, {label}: peak RSS added",
+                     f"{measured['added MB']:+.0f} MB", f"inputs {measured['inputs MB']:.0f} MB"])
+    return rows
 
 
 if __name__ == "__main__":
