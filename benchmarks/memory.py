@@ -38,7 +38,7 @@ def _peak_mb() -> float:
 def _child(what: str) -> dict:
     import numpy as np
 
-    from benchmarks.common import ControllerDriver, RandomDriver, make_env
+    from benchmarks.common import ControllerDriver, RandomDriver, make_env, run_block
 
     before = _rss_mb()
     if what == "peak":
@@ -46,8 +46,7 @@ def _child(what: str) -> dict:
         driver = ControllerDriver(env)
         obs, _ = env.reset(seed=0)
         driver.reset(env, 0)
-        for _ in range(2000):
-            obs, *_ = env.step(driver.act(obs))
+        run_block(env, driver, obs, 2000)  # resets when the chain is done, as the seed's episode ends before 2,000
         return {"after imports MB": before, "peak MB": _peak_mb(), "now MB": _rss_mb()}
     if what == "resets":
         env = make_env(20)

@@ -1,5 +1,5 @@
 """The benchmark runner's command line, and the MPE2 peer row: found under either name, or skipped with the true
-reason (issue 14)."""
+reason (issue 14); the memory run's peak child."""
 
 from __future__ import annotations
 
@@ -79,3 +79,11 @@ def test_the_grid_estimate_reads_the_stored_trial_lengths_by_setup_and_pair():
     partial = [setup for setup, pairs in lengths.items() if len(pairs) < len(PARAMETER_GRID)]
     assert len(partial) <= 1, f"setups without all {len(PARAMETER_GRID)} pairs: {partial}"
     assert sum(len(runs) for pairs in lengths.values() for runs in pairs.values()) >= 8_000
+
+
+def test_the_peak_memory_run_goes_on_past_the_end_of_its_episode():
+    """Seed 0's chain forms within the 2,000 steps at N = 20; the run resets instead of stepping a finished env."""
+    from benchmarks.memory import _child
+
+    measured = _child("peak")
+    assert measured["peak MB"] >= measured["after imports MB"] > 0
