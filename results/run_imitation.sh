@@ -22,6 +22,9 @@
 #   results/run_imitation.sh generalist-small-focus  # session 12: small with more learner-driven data at D >= 2.4
 #   results/run_imitation.sh generalist-tiny-focus   # session 12: tiny with the same
 #   results/run_imitation.sh generalist-small-focus-compare|generalist-tiny-focus-compare  # seeds 0-49 of every setup
+#   SEED=1 results/run_imitation.sh generalist-small|generalist-small-focus   # session 13: the same recipe with
+#       another network seed (initialisation, minibatch order, so the learner's own episodes too): variant
+#       small_seed1 / small_focus_seed1, model in models/experiments/; its -compare and generalist-confirm likewise
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
 #   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
@@ -37,6 +40,9 @@ ALL18="5x0.6 5x1.2 5x1.8 10x0.6 10x1.2 10x1.8 10x2.4 10x3.0 15x0.6 15x1.2 15x1.8
 ALL18="$ALL18 20x2.4 20x3.0"
 # a sampled learned model's spec, pinned to its file's digest (as results/run_finetune.sh)
 spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=0"; }
+# a generalist variant's model: a replicate with another network seed (VARIANT_seedK) is an experiment
+model_of() { case "$1" in *_seed*) echo "models/experiments/generalist_$1_behaviours.zip" ;;
+                          *) echo "models/generalist_$1_behaviours.zip" ;; esac; }
 case "${1:-}" in
 train)
     .venv/bin/python -m training.imitation --out runs/clone_prev_10x1.8 --memory previous
@@ -141,7 +147,7 @@ generalist-confirm)
     # DB=results/learning/imitation/generalist_tiny_focus/confirm.db, begun with the controller's trials only, so that
     # it ran beside the compare)
     variant=${2:?usage: $0 generalist-confirm VARIANT (flags, small, tiny, ...)}
-    model=models/generalist_${variant}_behaviours.zip
+    model=$(model_of "$variant")
     learned=$(spec "$model")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 50-99 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
@@ -206,12 +212,13 @@ generalist-tiny-focus)
     case "$variant" in *_focus) dagger_seeds=2; rounds=1
         focus=(--focus-setups 10x2.4 15x2.4 20x2.4 10x3.0 15x3.0 20x3.0 --focus-seeds 2) ;; esac
     net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
+    seed=${SEED:-0}; [ "$seed" = 0 ] || variant=${variant}_seed$seed  # after the recipe, which it does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
-        "${focus[@]}"
+        "${focus[@]}" --seed "$seed"
     mkdir -p "$out/generalist_$variant"
     cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
-    cp "runs/generalist_$variant/model.zip" "models/generalist_${variant}_behaviours.zip"
+    cp "runs/generalist_$variant/model.zip" "$(model_of "$variant")"
     ;;
 generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|\
 generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-compare)
@@ -219,7 +226,8 @@ generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-com
     # DB (the code digest changed since generalist-compare); resumable. The focus variants' DBs began as copies of
     # generalist_small's with only the controller's trials kept (the same code digest: they are reused)
     variant=${1#generalist-}; variant=${variant%-compare}; variant=${variant//-/_}
-    model=models/generalist_${variant}_behaviours.zip
+    seed=${SEED:-0}; [ "$seed" = 0 ] || variant=${variant}_seed$seed
+    model=$(model_of "$variant")
     learned=$(spec "$model")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
