@@ -43,6 +43,8 @@ spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1"
 # a generalist variant's model: a replicate with another network seed (VARIANT_seedK) is an experiment
 model_of() { case "$1" in *_seed*) echo "models/experiments/generalist_$1_behaviours.zip" ;;
                           *) echo "models/generalist_$1_behaviours.zip" ;; esac; }
+# a generalist variant as named with SEED=K (K != 0): VARIANT_seedK
+seeded() { if [ "${SEED:-0}" = 0 ]; then echo "$1"; else echo "$1_seed$SEED"; fi; }
 case "${1:-}" in
 train)
     .venv/bin/python -m training.imitation --out runs/clone_prev_10x1.8 --memory previous
@@ -212,10 +214,10 @@ generalist-tiny-focus)
     case "$variant" in *_focus) dagger_seeds=2; rounds=1
         focus=(--focus-setups 10x2.4 15x2.4 20x2.4 10x3.0 15x3.0 20x3.0 --focus-seeds 2) ;; esac
     net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
-    seed=${SEED:-0}; [ "$seed" = 0 ] || variant=${variant}_seed$seed  # after the recipe, which it does not change
+    variant=$(seeded "$variant")  # after the recipe, which the seed does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
-        "${focus[@]}" --seed "$seed"
+        "${focus[@]}" --seed "${SEED:-0}"
     mkdir -p "$out/generalist_$variant"
     cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
     cp "runs/generalist_$variant/model.zip" "$(model_of "$variant")"
@@ -226,7 +228,7 @@ generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-com
     # DB (the code digest changed since generalist-compare); resumable. The focus variants' DBs began as copies of
     # generalist_small's with only the controller's trials kept (the same code digest: they are reused)
     variant=${1#generalist-}; variant=${variant%-compare}; variant=${variant//-/_}
-    seed=${SEED:-0}; [ "$seed" = 0 ] || variant=${variant}_seed$seed
+    variant=$(seeded "$variant")
     model=$(model_of "$variant")
     learned=$(spec "$model")
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
