@@ -25,6 +25,8 @@
 #   SEED=1 results/run_imitation.sh generalist-small|generalist-small-focus   # session 13: the same recipe with
 #       another network seed (initialisation, minibatch order, so the learner's own episodes too): variant
 #       small_seed1 / small_focus_seed1, model in models/experiments/; its -compare and generalist-confirm likewise
+#   results/run_imitation.sh generalist-small-pair   # session 14: small cloning the controller with (2^-6, 2^-8)
+#   results/run_imitation.sh generalist-small-pair-compare  # it against the paper's-pair controller, seeds 0-49
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
 #   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
@@ -194,7 +196,7 @@ best-2.4-flags)
     bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
 generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-tiny|generalist-small-focus|\
-generalist-tiny-focus)
+generalist-tiny-focus|generalist-small-pair)
     # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
     # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
     # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
@@ -206,7 +208,9 @@ generalist-tiny-focus)
     # the same BC and the same first four seeds' episodes as small and tiny, plus those. Run side by side on the 23 GB
     # machine, small-focus was killed for memory (16.5 GB resident, tiny-focus 7.9 GB) near its round's end, when the
     # agreement on the learner's 9.6 M unthinned rows ran as one forward pass; that pass now goes 65,536 rows at a
-    # time (about 1 KB a row less at 128 x 128), not yet rerun
+    # time (about 1 KB a row less at 128 x 128), not yet rerun; session 14 (small-pair): small cloning the controller
+    # with (2^-6, 2^-8) instead of the paper's pair, the pair with the most successes over the 18 setups on the
+    # race's seeds 1000-1009, which every pair ran (results/learning/pick_generalist_pair.py)
     variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
     dagger_seeds=1; rounds=3; focus=()
@@ -214,16 +218,17 @@ generalist-tiny-focus)
     case "$variant" in *_focus) dagger_seeds=2; rounds=1
         focus=(--focus-setups 10x2.4 15x2.4 20x2.4 10x3.0 15x3.0 20x3.0 --focus-seeds 2) ;; esac
     net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
+    pair=(); [ "$variant" = small_pair ] && pair=(--pair 0.015625 0.00390625)
     variant=$(seeded "$variant")  # after the recipe, which the seed does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
-        "${focus[@]}" --seed "${SEED:-0}"
+        "${focus[@]}" "${pair[@]}" --seed "${SEED:-0}"
     mkdir -p "$out/generalist_$variant"
     cp "runs/generalist_$variant/imitation.json" "$out/generalist_$variant/generalist_${variant}_training.json"
     cp "runs/generalist_$variant/model.zip" "$(model_of "$variant")"
     ;;
 generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|\
-generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-compare)
+generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
     # DB (the code digest changed since generalist-compare); resumable. The focus variants' DBs began as copies of
     # generalist_small's with only the controller's trials kept (the same code digest: they are reused)
@@ -236,7 +241,7 @@ generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-com
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
     exit 2
     ;;
 esac

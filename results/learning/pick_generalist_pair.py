@@ -1,0 +1,63 @@
+"""Pick one pair for a generalist to clone: the pair with the most successes over the 18 setups on the race's
+seeds 1000-1009, the only instances every one of the 121 pairs ran (F-Race drops pairs after them), with each pair's
+gain over the paper's pair per setup. Chosen on the race's seeds, so the comparison's seeds 0-99 stay unseen.
+
+    .venv/bin/python results/learning/pick_generalist_pair.py   # session 14: (2^-6, 2^-8), 151 of 180 against 145
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+
+from evaluation.store import Store
+from policies.paper_pair import PAPER_PAIR
+
+RACE_DB = Path(__file__).resolve().parents[1] / "fig5_race_look" / "race.db"
+SHARED_SEEDS = range(1000, 1010)
+SHOWN = 10
+
+
+def successes() -> dict[tuple[float, float], dict[tuple[int, float], int]]:
+    """(P(e->c), P(c->e)) -> setup (N, D) -> successes on the shared seeds; refuses a pair short of any of them."""
+    wins: dict = defaultdict(lambda: defaultdict(int))
+    runs: dict = defaultdict(lambda: defaultdict(int))
+    with Store(RACE_DB, read_only=True) as store:
+        rows = store.trials("policy = 'reference' and status = 'ok' and seed between ? and ?",
+                            (SHARED_SEEDS[0], SHARED_SEEDS[-1]))
+        for row in rows:
+            params = json.loads(row["params"])
+            pair = (params["p_explore_to_chain"], params["p_chain_to_explore"])
+            setup = (row["n_robots"], row["prey_distance"])
+            wins[pair][setup] += row["success"]
+            runs[pair][setup] += 1
+    setups = {setup for by_setup in runs.values() for setup in by_setup}
+    for pair, by_setup in runs.items():
+        if len(by_setup) != len(setups) or any(n != len(SHARED_SEEDS) for n in by_setup.values()):
+            raise SystemExit(f"{RACE_DB}: pair {pair} lacks some of seeds 1000-1009 on some setup")
+    return {pair: dict(by_setup) for pair, by_setup in wins.items()}
+
+
+def power(p: float) -> str:
+    return "1" if p == 1 else f"2^{round(math.log2(p))}"
+
+
+def main() -> None:
+    table = successes()
+    setups = sorted(table[PAPER_PAIR])
+    ranked = sorted(table, key=lambda pair: sum(table[pair].values()), reverse=True)
+    print(f"Successes of 10 on seeds 1000-1009 ({len(table)} pairs); per setup: gain over the paper's pair\n")
+    print("| pair | total of 180 | " + " | ".join(f"({n}, {d})" for n, d in setups) + " |")
+    print("|---" * (len(setups) + 2) + "|")
+    for pair in ranked[:SHOWN] + ([PAPER_PAIR] if PAPER_PAIR not in ranked[:SHOWN] else []):
+        gains = " | ".join(f"{table[pair][s] - table[PAPER_PAIR][s]:+d}" for s in setups)
+        mark = " (paper)" if pair == PAPER_PAIR else ""
+        print(f"| ({power(pair[0])}, {power(pair[1])}){mark} | {sum(table[pair].values())} | {gains} |")
+    best = ranked[0]
+    print(f"\npicked: {best[0]!r} {best[1]!r}")
+
+
+if __name__ == "__main__":
+    main()
