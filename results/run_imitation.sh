@@ -210,7 +210,8 @@ generalist-tiny-focus|generalist-small-pair)
     # agreement on the learner's 9.6 M unthinned rows ran as one forward pass; that pass now goes 65,536 rows at a
     # time (about 1 KB a row less at 128 x 128), not yet rerun; session 14 (small-pair): small cloning the controller
     # with (2^-6, 2^-8) instead of the paper's pair, the pair with the most successes over the 18 setups on the
-    # race's seeds 1000-1009, which every pair ran (results/learning/pick_generalist_pair.py)
+    # race's seeds 1000-1009, which every pair ran (results/learning/pick_generalist_pair.py); it took flags'
+    # DAgger schedule (three rounds of one seed, 1001-1003), not small's one round of two: a slip, kept as run
     variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
     dagger_seeds=1; rounds=3; focus=()
