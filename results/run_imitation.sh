@@ -27,6 +27,7 @@
 #       small_seed1 / small_focus_seed1, model in models/experiments/; its -compare and generalist-confirm likewise
 #   results/run_imitation.sh generalist-small-pair   # session 14: small cloning the controller with (2^-6, 2^-8)
 #   results/run_imitation.sh generalist-small-pair-compare  # it against the paper's-pair controller, seeds 0-49
+#   results/run_imitation.sh generalist-small-pair-teacher [0-49|50-99]  # the controller with the pair it copies
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
 #   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
@@ -46,6 +47,8 @@ spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1"
 model_of() { case "$1" in *_seed*) echo "models/experiments/generalist_$1_behaviours.zip" ;;
                           *) echo "models/generalist_$1_behaviours.zip" ;; esac; }
 # a generalist variant as named with SEED=K (K != 0): VARIANT_seedK
+# session 14: the pair results/learning/pick_generalist_pair.py picks for a generalist to clone, P(e->c) P(c->e)
+picked_pair=(0.015625 0.00390625)
 seeded() { if [ "${SEED:-0}" = 0 ]; then echo "$1"; else echo "$1_seed$SEED"; fi; }
 case "${1:-}" in
 train)
@@ -219,7 +222,7 @@ generalist-tiny-focus|generalist-small-pair)
     case "$variant" in *_focus) dagger_seeds=2; rounds=1
         focus=(--focus-setups 10x2.4 15x2.4 20x2.4 10x3.0 15x3.0 20x3.0 --focus-seeds 2) ;; esac
     net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
-    pair=(); [ "$variant" = small_pair ] && pair=(--pair 0.015625 0.00390625)
+    pair=(); [ "$variant" = small_pair ] && pair=(--pair "${picked_pair[@]}")
     variant=$(seeded "$variant")  # after the recipe, which the seed does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
@@ -241,8 +244,21 @@ generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-com
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
+generalist-small-pair-teacher)
+    # session 14: the controller with the pair that generalist copies, beside the paper's pair and it, seeds 0-49
+    # and 50-99 in its two DBs (the trials of the compares above reused); one seed set with a second argument
+    learned=$(spec "$(model_of small_pair)")
+    teacher="reference:p_explore_to_chain=${picked_pair[0]},p_chain_to_explore=${picked_pair[1]}"
+    dir=$out/generalist_small_pair
+    for seeds in ${2:-0-49 50-99}; do
+        db=$dir/compare.db; report=$dir/teacher; [ "$seeds" = 50-99 ] && db=$dir/confirm.db report=$dir/teacher/seeds50-99
+        .venv/bin/python -m evaluation compare --policies reference "$teacher" "$learned" --setups $ALL18 \
+            --seeds "$seeds" --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+            --db "$db" --out "$report"
+    done
+    ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
     exit 2
     ;;
 esac
