@@ -22,8 +22,10 @@ def test_the_expected_ppo_models_are_shipped(level, distance):
     assert LearnedPolicy.load(path).card.action_level == level
 
 
-@pytest.mark.parametrize("path", sorted(MODELS.glob("*.zip")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted(MODELS.glob("*.zip")) + sorted(MODELS.glob("experiments/*.zip")),
+                         ids=lambda p: p.relative_to(MODELS).as_posix())
 def test_every_shipped_model_loads_and_acts_on_a_fresh_env(path):
+    """Every model in models/ and models/experiments/ (the replicates and fine-tunes docs/learning.md reports)."""
     assert path.stat().st_size < 3_000_000
     env = chainenv.parallel_env(n_robots=10, prey_distance=_trained_distance(path))
     policy = LearnedPolicy.load(path, layout=env.layout)
