@@ -48,7 +48,7 @@ model_of() { case "$1" in *_seed*) echo "models/experiments/generalist_$1_behavi
                           *) echo "models/generalist_$1_behaviours.zip" ;; esac; }
 # a generalist variant as named with SEED=K (K != 0): VARIANT_seedK
 # session 14: the pair results/learning/pick_generalist_pair.py picks for a generalist to clone, P(e->c) P(c->e)
-picked_pair=(0.015625 0.00390625)
+picked_pair() { .venv/bin/python results/learning/pick_generalist_pair.py | sed -n 's/^picked: //p'; }
 seeded() { if [ "${SEED:-0}" = 0 ]; then echo "$1"; else echo "$1_seed$SEED"; fi; }
 case "${1:-}" in
 train)
@@ -222,7 +222,7 @@ generalist-tiny-focus|generalist-small-pair)
     case "$variant" in *_focus) dagger_seeds=2; rounds=1
         focus=(--focus-setups 10x2.4 15x2.4 20x2.4 10x3.0 15x3.0 20x3.0 --focus-seeds 2) ;; esac
     net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
-    pair=(); [ "$variant" = small_pair ] && pair=(--pair "${picked_pair[@]}")
+    pair=(); [ "$variant" = small_pair ] && pair=(--pair $(picked_pair))
     variant=$(seeded "$variant")  # after the recipe, which the seed does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
@@ -248,7 +248,8 @@ generalist-small-pair-teacher)
     # session 14: the controller with the pair that generalist copies, beside the paper's pair and it, seeds 0-49
     # and 50-99 in its two DBs (the trials of the compares above reused); one seed set with a second argument
     learned=$(spec "$(model_of small_pair)")
-    teacher="reference:p_explore_to_chain=${picked_pair[0]},p_chain_to_explore=${picked_pair[1]}"
+    read -r pe pc <<< "$(picked_pair)"
+    teacher="reference:p_explore_to_chain=$pe,p_chain_to_explore=$pc"
     dir=$out/generalist_small_pair
     for seeds in ${2:-0-49 50-99}; do
         db=$dir/compare.db; report=$dir/teacher; [ "$seeds" = 50-99 ] && db=$dir/confirm.db report=$dir/teacher/seeds50-99

@@ -40,6 +40,16 @@ def successes() -> dict[tuple[float, float], dict[tuple[int, float], int]]:
     return {pair: dict(by_setup) for pair, by_setup in wins.items()}
 
 
+def ranked(table: dict[tuple[float, float], dict[tuple[int, float], int]]) -> list[tuple[float, float]]:
+    """The pairs, most successes over the 18 setups first."""
+    return sorted(table, key=lambda pair: sum(table[pair].values()), reverse=True)
+
+
+def picked_pair() -> tuple[float, float]:
+    """The pair a generalist clones: the one with the most successes on the shared seeds."""
+    return ranked(successes())[0]
+
+
 def power(p: float) -> str:
     return "1" if p == 1 else f"2^{round(math.log2(p))}"
 
@@ -47,15 +57,15 @@ def power(p: float) -> str:
 def main() -> None:
     table = successes()
     setups = sorted(table[PAPER_PAIR])
-    ranked = sorted(table, key=lambda pair: sum(table[pair].values()), reverse=True)
+    order = ranked(table)
     print(f"Successes of 10 on seeds 1000-1009 ({len(table)} pairs); per setup: gain over the paper's pair\n")
     print("| pair | total of 180 | " + " | ".join(f"({n}, {d})" for n, d in setups) + " |")
     print("|---" * (len(setups) + 2) + "|")
-    for pair in ranked[:SHOWN] + ([PAPER_PAIR] if PAPER_PAIR not in ranked[:SHOWN] else []):
+    for pair in order[:SHOWN] + ([PAPER_PAIR] if PAPER_PAIR not in order[:SHOWN] else []):
         gains = " | ".join(f"{table[pair][s] - table[PAPER_PAIR][s]:+d}" for s in setups)
         mark = " (paper)" if pair == PAPER_PAIR else ""
         print(f"| ({power(pair[0])}, {power(pair[1])}){mark} | {sum(table[pair].values())} | {gains} |")
-    best = ranked[0]
+    best = order[0]
     print(f"\npicked: {best[0]!r} {best[1]!r}")
 
 
