@@ -46,9 +46,9 @@ spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1"
 # a generalist variant's model: a replicate with another network seed (VARIANT_seedK) is an experiment
 model_of() { case "$1" in *_seed*) echo "models/experiments/generalist_$1_behaviours.zip" ;;
                           *) echo "models/generalist_$1_behaviours.zip" ;; esac; }
-# a generalist variant as named with SEED=K (K != 0): VARIANT_seedK
 # session 14: the pair results/learning/pick_generalist_pair.py picks for a generalist to clone, P(e->c) P(c->e)
 picked_pair() { .venv/bin/python results/learning/pick_generalist_pair.py | sed -n 's/^picked: //p'; }
+# a generalist variant as named with SEED=K (K != 0): VARIANT_seedK
 seeded() { if [ "${SEED:-0}" = 0 ]; then echo "$1"; else echo "$1_seed$SEED"; fi; }
 case "${1:-}" in
 train)
