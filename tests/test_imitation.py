@@ -201,3 +201,22 @@ def test_pair_chooses_the_cloned_controller_and_the_cli_refuses_a_bad_one():
     for bad in (["0.5"], ["0.5", "0"], ["0.5", "1.5"]):
         with pytest.raises(SystemExit):
             parse_args(["--out", "x", "--pair", *bad])
+
+
+def test_setup_pairs_label_that_setups_episodes_by_its_own_pair_and_the_cli_refuses_a_bad_one():
+    """`--setup-pairs 4x0.6=1,1` records 4x0.6 with the controller with (1, 1) while 6x1.2 keeps `--pair` (the
+    paper's); an entry for a setup not run, or not two probabilities, is refused."""
+    from evaluation.setups import parse_setup
+    from training.imitation import _record, parse_setup_pairs
+
+    cfg, _ = parse_args(["--out", "x", "--setups", "4x0.6", "6x1.2", "--setup-pairs", "4x0.6=1,1"])
+    (_, four), (_, six) = _record([parse_setup("4x0.6"), parse_setup("6x1.2")], [1000], 30.0, cfg.pair,
+                                  setup_pairs=parse_setup_pairs(cfg.setup_pairs))
+    assert np.array_equal(six.primitives, record(6, 1.2, [1000], 30.0).primitives)
+    ours, papers = record(4, 0.6, [1000], 30.0, pair=(1.0, 1.0)), record(4, 0.6, [1000], 30.0)
+    assert np.array_equal(four.primitives, ours.primitives)
+    shortest = min(len(papers), len(ours))
+    assert not np.array_equal(papers.primitives[:shortest], ours.primitives[:shortest])
+    for bad in (["10x1.8=1,1"], ["4x0.6=1"], ["4x0.6=0.5,0"], ["4x0.6=a,b"], ["4x0.6"]):
+        with pytest.raises(SystemExit):
+            parse_args(["--out", "x", "--setups", "4x0.6", "--setup-pairs", *bad])

@@ -3,6 +3,7 @@
     python -m training.imitation --out runs/clone_10x1.8 --setups 10x1.8 --memory previous
     python -m training.imitation --out runs/generalist --setups 5x0.6 5x1.2 ... 20x3.0 --bc-seeds 1000  # across setups
     python -m training.imitation --out runs/clone_best_10x2.4 --setups 10x2.4 --pair 0.0625 0.0078125  # another pair
+    python -m training.imitation ... --setup-pairs 20x1.8=0.125,0.00390625  # one setup's episodes by another pair
 
 The clone is SB3's own `ActorCriticPolicy` (PPO's "MlpPolicy") trained on the negative log-likelihood of the
 controller's primitive labels (`training.clone_data`), saved as a PPO zip with its model card, so that
@@ -71,6 +72,8 @@ class ImitationConfig:
     out: Path
     setups: tuple[str, ...] = _arg("setups N x D the episodes run on, each seed on every one", ("10x1.8",))
     pair: tuple[float, ...] = _arg("the cloned controller's P(e->c) P(c->e) (default: the paper's pair)", PAPER_PAIR)
+    setup_pairs: tuple[str, ...] = _arg("setups (of --setups) whose episodes the controller with another pair labels, "
+                                        "each NxD=P(e->c),P(c->e)", ())
     memory: str = _arg("what the clone remembers: " + ", ".join(MEMORIES), "previous")
     bc_seeds: tuple[int, ...] = _arg("env seeds of the controller-driven episodes, on each setup (evaluation uses "
                                      "0-49)",
@@ -189,11 +192,30 @@ Recording = list[tuple[Setup, Demonstrations]]
 
 
 def _record(setups: list[Setup], seeds: list[int], time_limit: float, pair: tuple[float, ...],
-            learner: LearnedPolicy | None = None, every: int = 1) -> Recording:
-    """`record` of the controller with `pair` on each setup with the same seeds, every `every`-th control step
-    kept."""
+            learner: LearnedPolicy | None = None, every: int = 1,
+            setup_pairs: dict[str, tuple[float, float]] | None = None) -> Recording:
+    """`record` of the controller with `pair` (or a setup's own pair in `setup_pairs`, by label) on each setup with
+    the same seeds, every `every`-th control step kept."""
+    own = setup_pairs or {}
     return [(setup, _thin(record(setup.n_robots, setup.prey_distance, seeds, time_limit, learner=learner,
-                                 pair=(pair[0], pair[1])), every, setup.n_robots)) for setup in setups]
+                                 pair=own.get(setup.label, (pair[0], pair[1]))), every, setup.n_robots))
+            for setup in setups]
+
+
+def parse_setup_pairs(texts: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+    """--setup-pairs as setup label -> (P(e->c), P(c->e)); a ValueError names an entry that is not
+    NxD=P(e->c),P(c->e) with two probabilities in (0, 1]."""
+    pairs: dict[str, tuple[float, float]] = {}
+    for text in texts:
+        setup, _, values = text.partition("=")
+        try:
+            pe, pc = (float(value) for value in values.split(","))
+        except ValueError:
+            raise ValueError(f"{text!r} is not NxD=P(e->c),P(c->e)") from None
+        if not (0 < pe <= 1 and 0 < pc <= 1):
+            raise ValueError(f"{text!r}: probabilities must be in (0, 1]")
+        pairs[parse_setup(setup).label] = (pe, pc)
+    return pairs
 
 
 def _thin(data: Demonstrations, every: int, n_robots: int) -> Demonstrations:
@@ -230,8 +252,9 @@ def train(cfg: ImitationConfig) -> Path:
     model = make_model(card, cfg.net_arch, cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
     path = cfg.out / "model.zip"
-    heldout = _record(setups, list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair)
-    data = _record(setups, list(cfg.bc_seeds), cfg.bc_time, cfg.pair, every=cfg.every)
+    own = parse_setup_pairs(cfg.setup_pairs)
+    heldout = _record(setups, list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair, setup_pairs=own)
+    data = _record(setups, list(cfg.bc_seeds), cfg.bc_time, cfg.pair, every=cfg.every, setup_pairs=own)
     log: dict[str, Any] = {"config": _jsonable(cfg), "card": asdict(card), "rounds": []}
     next_seed = max(cfg.bc_seeds) + 1
     for round_index in range(cfg.dagger_rounds + 1):
@@ -241,10 +264,10 @@ def train(cfg: ImitationConfig) -> Path:
             next_seed += cfg.dagger_seeds
             focus_seeds = list(range(next_seed, next_seed + cfg.focus_seeds))
             next_seed += cfg.focus_seeds
-            driven = _record(setups, seeds, cfg.dagger_time, cfg.pair, learner=learner)
+            driven = _record(setups, seeds, cfg.dagger_time, cfg.pair, learner=learner, setup_pairs=own)
             if focus_seeds:
                 driven += _record(_setups(cfg, cfg.focus_setups), focus_seeds, cfg.dagger_time, cfg.pair,
-                                  learner=learner)
+                                  learner=learner, setup_pairs=own)
             learner_heldout = agreement(model, *_join(driven, card))
             data += [(setup, _thin(part, cfg.every, setup.n_robots)) for setup, part in driven]
         inputs, labels, _ = _join(data, card)
@@ -305,6 +328,13 @@ def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
         parser.error("arguments --focus-setups and --focus-seeds: give both or neither")
     if len(args["pair"]) != 2 or not all(0 < p <= 1 for p in args["pair"]):
         parser.error(f"argument --pair: give two probabilities P(e->c) P(c->e) in (0, 1], got {args['pair']}")
+    try:
+        own = parse_setup_pairs(args["setup_pairs"])
+    except ValueError as error:
+        parser.error(f"argument --setup-pairs: {error}")
+    strays = sorted(set(own) - {parse_setup(text).label for text in args["setups"]})
+    if strays:
+        parser.error(f"argument --setup-pairs: {' '.join(strays)} not among --setups")
     for name, value in args.items():
         smallest = 0 if name in ("dagger_rounds", "focus_seeds") else 1e-12  # seeds: anything; other numbers: sizes
         if isinstance(value, (int, float)) and name != "seed" and value < smallest:
@@ -317,8 +347,8 @@ def heldout_agreement(cfg: ImitationConfig) -> dict[str, Any]:
     """`agreement` of the run's saved OUT/model.zip on its held-out episodes (controller-driven); writes
     OUT/agreement.json."""
     policy = LearnedPolicy.load(cfg.out / "model.zip")
-    result = _agreements(policy.model, _record(_setups(cfg), list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair),
-                         policy.card)
+    result = _agreements(policy.model, _record(_setups(cfg), list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair,
+                                               setup_pairs=parse_setup_pairs(cfg.setup_pairs)), policy.card)
     write_text_atomic(cfg.out / "agreement.json", json.dumps(result, indent=2) + "\n")
     return result
 

@@ -1,6 +1,7 @@
 """Pick one pair for a generalist to clone: the pair with the most successes over the 18 setups on the race's
 seeds 1000-1009, the only instances every one of the 121 pairs ran (F-Race drops pairs after them), with each pair's
-gain over the paper's pair per setup. Chosen on the race's seeds, so the comparison's seeds 0-99 stay unseen.
+gain over the paper's pair per setup, and the setups where it did worse than the paper's pair (session 14's mixed
+generalist keeps the paper's pair there). Chosen on the race's seeds, so the comparison's seeds 0-99 stay unseen.
 
     .venv/bin/python results/learning/pick_generalist_pair.py   # session 14: (2^-6, 2^-8), 151 of 180 against 145
 """
@@ -50,6 +51,12 @@ def picked_pair() -> tuple[float, float]:
     return ranked(successes())[0]
 
 
+def weaker_setups(table: dict[tuple[float, float], dict[tuple[int, float], int]],
+                  pair: tuple[float, float]) -> list[tuple[int, float]]:
+    """The setups where `pair` had fewer successes than the paper's pair on the shared seeds."""
+    return [setup for setup in sorted(table[pair]) if table[pair][setup] < table[PAPER_PAIR][setup]]
+
+
 def power(p: float) -> str:
     return "1" if p == 1 else f"2^{round(math.log2(p))}"
 
@@ -67,6 +74,9 @@ def main() -> None:
         print(f"| ({power(pair[0])}, {power(pair[1])}){mark} | {sum(table[pair].values())} | {gains} |")
     best = order[0]
     print(f"\npicked: {best[0]!r} {best[1]!r}")
+    paper = f"{PAPER_PAIR[0]!r},{PAPER_PAIR[1]!r}"
+    print("paper's pair where weaker, as --setup-pairs: "
+          + " ".join(f"{n}x{d}={paper}" for n, d in weaker_setups(table, best)))
 
 
 if __name__ == "__main__":
