@@ -188,11 +188,11 @@ def test_pair_chooses_the_cloned_controller_and_the_cli_refuses_a_bad_one():
     """`--pair` records the controller with that pair (its chain members leave at once with P(c->e) = 1), not the
     paper's; a pair that is not two probabilities is refused."""
     from evaluation.setups import parse_setup
-    from training.imitation import _record
+    from training.imitation import _pairs, _record
 
-    cfg, _ = parse_args(["--out", "x", "--pair", "1", "1"])
+    cfg, _ = parse_args(["--out", "x", "--setups", "4x0.6", "--pair", "1", "1"])
     assert cfg.pair == (1.0, 1.0)
-    (setup, data), = _record([parse_setup("4x0.6")], [1000], 30.0, cfg.pair)
+    (setup, data), = _record([parse_setup("4x0.6")], [1000], 30.0, _pairs(cfg))
     ours = record(4, 0.6, [1000], 30.0, pair=(1.0, 1.0))
     assert np.array_equal(data.primitives, ours.primitives)
     papers = record(4, 0.6, [1000], 30.0)
@@ -207,11 +207,10 @@ def test_setup_pairs_label_that_setups_episodes_by_its_own_pair_and_the_cli_refu
     """`--setup-pairs 4x0.6=1,1` records 4x0.6 with the controller with (1, 1) while 6x1.2 keeps `--pair` (the
     paper's); an entry for a setup not run, or not two probabilities, is refused."""
     from evaluation.setups import parse_setup
-    from training.imitation import _record, parse_setup_pairs
+    from training.imitation import _pairs, _record
 
     cfg, _ = parse_args(["--out", "x", "--setups", "4x0.6", "6x1.2", "--setup-pairs", "4x0.6=1,1"])
-    (_, four), (_, six) = _record([parse_setup("4x0.6"), parse_setup("6x1.2")], [1000], 30.0, cfg.pair,
-                                  setup_pairs=parse_setup_pairs(cfg.setup_pairs))
+    (_, four), (_, six) = _record([parse_setup("4x0.6"), parse_setup("6x1.2")], [1000], 30.0, _pairs(cfg))
     assert np.array_equal(six.primitives, record(6, 1.2, [1000], 30.0).primitives)
     ours, papers = record(4, 0.6, [1000], 30.0, pair=(1.0, 1.0)), record(4, 0.6, [1000], 30.0)
     assert np.array_equal(four.primitives, ours.primitives)

@@ -191,15 +191,18 @@ Recording = list[tuple[Setup, Demonstrations]]
 """Demonstrations per setup: rows interleave the setup's N robots per step, so each part keeps its setup."""
 
 
-def _record(setups: list[Setup], seeds: list[int], time_limit: float, pair: tuple[float, ...],
-            learner: LearnedPolicy | None = None, every: int = 1,
-            setup_pairs: dict[str, tuple[float, float]] | None = None) -> Recording:
-    """`record` of the controller with `pair` (or a setup's own pair in `setup_pairs`, by label) on each setup with
-    the same seeds, every `every`-th control step kept."""
-    own = setup_pairs or {}
+def _record(setups: list[Setup], seeds: list[int], time_limit: float, pairs: dict[str, tuple[float, float]],
+            learner: LearnedPolicy | None = None, every: int = 1) -> Recording:
+    """`record` of the controller with each setup's pair (`pairs`, by label) on each setup with the same seeds,
+    every `every`-th control step kept."""
     return [(setup, _thin(record(setup.n_robots, setup.prey_distance, seeds, time_limit, learner=learner,
-                                 pair=own.get(setup.label, (pair[0], pair[1]))), every, setup.n_robots))
-            for setup in setups]
+                                 pair=pairs[setup.label]), every, setup.n_robots)) for setup in setups]
+
+
+def _pairs(cfg: ImitationConfig) -> dict[str, tuple[float, float]]:
+    """Setup label -> the pair of the controller that labels its episodes: its --setup-pairs entry, else --pair."""
+    default = (cfg.pair[0], cfg.pair[1])
+    return {setup.label: default for setup in _setups(cfg)} | parse_setup_pairs(cfg.setup_pairs)
 
 
 def parse_setup_pairs(texts: tuple[str, ...]) -> dict[str, tuple[float, float]]:
@@ -252,9 +255,9 @@ def train(cfg: ImitationConfig) -> Path:
     model = make_model(card, cfg.net_arch, cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
     path = cfg.out / "model.zip"
-    own = parse_setup_pairs(cfg.setup_pairs)
-    heldout = _record(setups, list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair, setup_pairs=own)
-    data = _record(setups, list(cfg.bc_seeds), cfg.bc_time, cfg.pair, every=cfg.every, setup_pairs=own)
+    pairs = _pairs(cfg)
+    heldout = _record(setups, list(cfg.heldout_seeds), cfg.heldout_time, pairs)
+    data = _record(setups, list(cfg.bc_seeds), cfg.bc_time, pairs, every=cfg.every)
     log: dict[str, Any] = {"config": _jsonable(cfg), "card": asdict(card), "rounds": []}
     next_seed = max(cfg.bc_seeds) + 1
     for round_index in range(cfg.dagger_rounds + 1):
@@ -264,10 +267,10 @@ def train(cfg: ImitationConfig) -> Path:
             next_seed += cfg.dagger_seeds
             focus_seeds = list(range(next_seed, next_seed + cfg.focus_seeds))
             next_seed += cfg.focus_seeds
-            driven = _record(setups, seeds, cfg.dagger_time, cfg.pair, learner=learner, setup_pairs=own)
+            driven = _record(setups, seeds, cfg.dagger_time, pairs, learner=learner)
             if focus_seeds:
-                driven += _record(_setups(cfg, cfg.focus_setups), focus_seeds, cfg.dagger_time, cfg.pair,
-                                  learner=learner, setup_pairs=own)
+                driven += _record(_setups(cfg, cfg.focus_setups), focus_seeds, cfg.dagger_time, pairs,
+                                  learner=learner)
             learner_heldout = agreement(model, *_join(driven, card))
             data += [(setup, _thin(part, cfg.every, setup.n_robots)) for setup, part in driven]
         inputs, labels, _ = _join(data, card)
@@ -347,8 +350,8 @@ def heldout_agreement(cfg: ImitationConfig) -> dict[str, Any]:
     """`agreement` of the run's saved OUT/model.zip on its held-out episodes (controller-driven); writes
     OUT/agreement.json."""
     policy = LearnedPolicy.load(cfg.out / "model.zip")
-    result = _agreements(policy.model, _record(_setups(cfg), list(cfg.heldout_seeds), cfg.heldout_time, cfg.pair,
-                                               setup_pairs=parse_setup_pairs(cfg.setup_pairs)), policy.card)
+    result = _agreements(policy.model, _record(_setups(cfg), list(cfg.heldout_seeds), cfg.heldout_time, _pairs(cfg)),
+                         policy.card)
     write_text_atomic(cfg.out / "agreement.json", json.dumps(result, indent=2) + "\n")
     return result
 
