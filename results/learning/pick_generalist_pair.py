@@ -8,11 +8,11 @@ generalist keeps the paper's pair there). Chosen on the race's seeds, so the com
 
 from __future__ import annotations
 
-import json
 import math
 from collections import defaultdict
 from pathlib import Path
 
+from evaluation.stats import group_trials
 from evaluation.store import Store
 from policies.paper_pair import PAPER_PAIR
 
@@ -23,22 +23,18 @@ SHOWN = 10
 
 def successes() -> dict[tuple[float, float], dict[tuple[int, float], int]]:
     """(P(e->c), P(c->e)) -> setup (N, D) -> successes on the shared seeds; refuses a pair short of any of them."""
-    wins: dict = defaultdict(lambda: defaultdict(int))
-    runs: dict = defaultdict(lambda: defaultdict(int))
     with Store(RACE_DB, read_only=True) as store:
-        rows = store.trials("policy = 'reference' and status = 'ok' and seed between ? and ?",
-                            (SHARED_SEEDS[0], SHARED_SEEDS[-1]))
-        for row in rows:
-            params = json.loads(row["params"])
-            pair = (params["p_explore_to_chain"], params["p_chain_to_explore"])
-            setup = (row["n_robots"], row["prey_distance"])
-            wins[pair][setup] += row["success"]
-            runs[pair][setup] += 1
-    setups = {setup for by_setup in runs.values() for setup in by_setup}
-    for pair, by_setup in runs.items():
-        if len(by_setup) != len(setups) or any(n != len(SHARED_SEEDS) for n in by_setup.values()):
-            raise SystemExit(f"{RACE_DB}: pair {pair} lacks some of seeds 1000-1009 on some setup")
-    return {pair: dict(by_setup) for pair, by_setup in wins.items()}
+        rows = store.trials("policy = 'reference' and seed between ? and ?", (SHARED_SEEDS[0], SHARED_SEEDS[-1]))
+    table: dict = defaultdict(dict)
+    for group in group_trials(rows):
+        if group.n != len(SHARED_SEEDS):
+            raise SystemExit(f"{RACE_DB}: pair {group.pair} lacks some of seeds 1000-1009 at {group.setup.label}")
+        table[group.pair][(group.setup.n_robots, group.setup.prey_distance)] = group.successes
+    setups = {setup for by_setup in table.values() for setup in by_setup}
+    for pair, by_setup in table.items():
+        if len(by_setup) != len(setups):
+            raise SystemExit(f"{RACE_DB}: pair {pair} lacks some of the race's setups")
+    return dict(table)
 
 
 def ranked(table: dict[tuple[float, float], dict[tuple[int, float], int]]) -> list[tuple[float, float]]:

@@ -8,31 +8,30 @@ read from the replicates' comparison DBs beside this file.
 from __future__ import annotations
 
 import argparse
-import json
 import runpy
 import sqlite3
 from pathlib import Path
 
+from evaluation.presets import reference
 from policies import PAPER_PAIR
 
 HERE = Path(__file__).resolve().parent
 SEED0_DBS = [HERE / "compare.db", HERE / "confirm.db"]
 SEED1_DBS = [HERE.parent / "generalist_small_pair_seed1" / name for name in ("compare.db", "confirm.db")]
-PICKED_PAIR = runpy.run_path(str(HERE.parents[1] / "pick_generalist_pair.py"))["picked_pair"]()
 
 
 def controller(pair: tuple[float, float]) -> tuple[str, tuple[str, ...]]:
     """The trials of the reference controller with `pair` (P(e->c), P(c->e)), by their canonical params JSON."""
-    params = json.dumps({"p_chain_to_explore": pair[1], "p_explore_to_chain": pair[0]}, separators=(",", ":"))
-    return "policy = 'reference' and params = ?", (params,)
+    return "policy = 'reference' and params = ?", (reference(pair).params_json,)
 
 
-POLICIES = {  # column -> (DBs, which trials)
-    "controller, the paper's pair": (SEED0_DBS, controller(PAPER_PAIR)),
-    "controller, (2^-6, 2^-8)": (SEED0_DBS, controller(PICKED_PAIR)),
-    "its generalist clone, seed 0": (SEED0_DBS, ("policy != 'reference'", ())),
-    "seed 1": (SEED1_DBS, ("policy != 'reference'", ())),
-}
+def policies() -> dict[str, tuple[list[Path], tuple[str, tuple[str, ...]]]]:
+    """Column -> (DBs, which trials)."""
+    picked = runpy.run_path(str(HERE.parents[1] / "pick_generalist_pair.py"))["picked_pair"]()
+    return {"controller, the paper's pair": (SEED0_DBS, controller(PAPER_PAIR)),
+            "controller, (2^-6, 2^-8)": (SEED0_DBS, controller(picked)),
+            "its generalist clone, seed 0": (SEED0_DBS, ("policy != 'reference'", ())),
+            "seed 1": (SEED1_DBS, ("policy != 'reference'", ()))}
 
 
 def successes(dbs: list[Path], where: tuple[str, tuple[str, ...]], seeds: range) -> dict[tuple[int, float], list[int]]:
@@ -53,7 +52,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("seeds", help="LO-HI, e.g. 0-49")
     lo, hi = map(int, parser.parse_args().seeds.split("-"))
-    columns = {name: successes(dbs, where, range(lo, hi + 1)) for name, (dbs, where) in POLICIES.items()}
+    columns = {name: successes(dbs, where, range(lo, hi + 1)) for name, (dbs, where) in policies().items()}
     print(f"Successes on seeds {lo}-{hi}\n")
     print("| setup | " + " | ".join(columns) + " |")
     print("|---" * (len(columns) + 1) + "|")
