@@ -33,6 +33,7 @@
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
 #   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
+#   results/run_imitation.sh generalist-fresh VARIANT   # session 15: the same on seeds 100-149
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -152,17 +153,20 @@ generalist-best18)
             --no-progress --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant/best_$nxd"
     done
     ;;
-generalist-confirm)
-    # session 11: a generalist against the controller with the paper's pair on seeds 50-99 of every setup (no model
-    # was chosen on them), in the DB of its generalist-VARIANT-compare or in DB (session 12's tiny_focus:
+generalist-confirm|generalist-fresh)
+    # session 11 (confirm): a generalist against the controller with the paper's pair on seeds 50-99 of every setup
+    # (no model was chosen on them), in the DB of its generalist-VARIANT-compare or in DB (session 12's tiny_focus:
     # DB=results/learning/imitation/generalist_tiny_focus/confirm.db, begun with the controller's trials only, so that
-    # it ran beside the compare)
-    variant=${2:?usage: $0 generalist-confirm VARIANT (flags, small, tiny, ...)}
+    # it ran beside the compare); session 15 (fresh): the same on seeds 100-149, which no model, pair or variant was
+    # chosen on (session 14 chose the mixed variant after seeing seeds 0-99), in fresh.db or in DB
+    variant=${2:?usage: $0 $1 VARIANT (flags, small, tiny, small_mixed, ...)}
     model=$(model_of "$variant")
     learned=$(spec "$model")
-    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 50-99 \
+    seeds=50-99 db=${DB:-$out/generalist_$variant/compare.db}
+    [ "$1" = generalist-fresh ] && seeds=100-149 db=${DB:-$out/generalist_$variant/fresh.db}
+    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds "$seeds" \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
-        --db "${DB:-$out/generalist_$variant/compare.db}" --out "$out/generalist_$variant/seeds50-99"
+        --db "$db" --out "$out/generalist_$variant/seeds$seeds"
     ;;
 best-2.4)
     # session 8: the single-setup recipe (BC seeds 1000-1005, 3 DAgger rounds of 4 seeds, held-out 2000-2001) at
@@ -267,7 +271,7 @@ generalist-small-pair-teacher)
     done
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT" >&2
     exit 2
     ;;
 esac
