@@ -28,10 +28,10 @@ def test_the_controller_pairs_with_a_model_over_two_dbs_counting_a_copied_trial_
     assert done.returncode == 0, done.stderr
     table = rows(done.stdout)
     assert len(table) == 18 and all(cells[0] == "100" for cells in table.values()), "seeds 0-99, each once"
-    with sqlite3.connect(MIXED / "compare.db") as db:
+    with sqlite3.connect(f"file:{MIXED / 'compare.db'}?mode=ro", uri=True) as db:
         paper_wins = db.execute("select sum(success) from trials where policy = 'reference' and n_robots = 10 "
                                 "and prey_distance = 2.4 and seed < 50").fetchone()[0]
-    with sqlite3.connect(MIXED / "confirm.db") as db:
+    with sqlite3.connect(f"file:{MIXED / 'confirm.db'}?mode=ro", uri=True) as db:
         paper_wins += db.execute("select sum(success) from trials where policy = 'reference' and n_robots = 10 "
                                  "and prey_distance = 2.4 and seed >= 50").fetchone()[0]
     assert int(table["10x2.4"][1]) == paper_wins
