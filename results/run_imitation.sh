@@ -30,6 +30,7 @@
 #   results/run_imitation.sh generalist-small-pair-teacher [0-49|50-99]  # the controller with the pair it copies
 #   results/run_imitation.sh generalist-small-mixed  # session 14: small-pair, the paper's pair labelling N = 20
 #   results/run_imitation.sh generalist-small-mixed-compare  # it against the paper's-pair controller, seeds 0-49
+#   results/run_imitation.sh generalist-tiny-mixed|generalist-tiny-mixed-compare  # session 15: the same, 64 x 64
 #   results/run_imitation.sh generalist-best18 VARIANT  # models/generalist_VARIANT_behaviours.zip against each of
 #                                                       # the 18 setups' confirmed best pair
 #   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
@@ -207,7 +208,7 @@ best-2.4-flags)
     bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
 generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-tiny|generalist-small-focus|\
-generalist-tiny-focus|generalist-small-pair|generalist-small-mixed)
+generalist-tiny-focus|generalist-small-pair|generalist-small-mixed|generalist-tiny-mixed)
     # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
     # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
     # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
@@ -224,7 +225,8 @@ generalist-tiny-focus|generalist-small-pair|generalist-small-mixed)
     # race's seeds 1000-1009, which every pair ran (results/learning/pick_generalist_pair.py); it took flags'
     # DAgger schedule (three rounds of one seed, 1001-1003), not small's one round of two: a slip, kept as run;
     # (small-mixed): small-pair with the paper's pair labelling the setups where the picked pair did worse on those
-    # seeds (20x1.8, 20x2.4, 20x3.0), the same schedule as small-pair
+    # seeds (20x1.8, 20x2.4, 20x3.0), the same schedule as small-pair; session 15 (tiny-mixed): small-mixed with the
+    # 64 x 64 network, whose trial costs less than twice the controller's (128 x 128: 2.05x)
     variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
     dagger_seeds=1; rounds=3; focus=()
@@ -233,7 +235,7 @@ generalist-tiny-focus|generalist-small-pair|generalist-small-mixed)
         focus=(--focus-setups 10x2.4 15x2.4 20x2.4 10x3.0 15x3.0 20x3.0 --focus-seeds 2) ;; esac
     net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
     pair=(); [ "$variant" = small_pair ] && pair=(--pair $(picked_pair))
-    [ "$variant" = small_mixed ] && pair=(--pair $(picked_pair) --setup-pairs $(weaker_setups))
+    case "$variant" in *_mixed) pair=(--pair $(picked_pair) --setup-pairs $(weaker_setups)) ;; esac
     variant=$(seeded "$variant")  # after the recipe, which the seed does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
@@ -244,7 +246,7 @@ generalist-tiny-focus|generalist-small-pair|generalist-small-mixed)
     ;;
 generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|\
 generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair-compare|\
-generalist-small-mixed-compare)
+generalist-small-mixed-compare|generalist-tiny-mixed-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
     # DB (the code digest changed since generalist-compare); resumable. The focus variants' DBs began as copies of
     # generalist_small's with only the controller's trials kept (the same code digest: they are reused)
@@ -271,7 +273,7 @@ generalist-small-pair-teacher)
     done
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT" >&2
     exit 2
     ;;
 esac
