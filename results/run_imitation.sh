@@ -35,6 +35,8 @@
 #                                                       # the 18 setups' confirmed best pair
 #   results/run_imitation.sh generalist-confirm VARIANT # it against the paper's-pair controller on fresh seeds 50-99
 #   results/run_imitation.sh generalist-fresh VARIANT   # session 15: the same on seeds 100-149
+#   results/run_imitation.sh generalist-replicate-dbs VARIANT REPLICATE  # session 15: a replicate's DBs begun
+#                                                       # with VARIANT's controller trials
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -152,6 +154,20 @@ generalist-best18)
         .venv/bin/python -m evaluation compare --policies "reference:p_explore_to_chain=$pe,p_chain_to_explore=$pc" \
             "$learned" --setups "$nxd" --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" \
             --no-progress --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant/best_$nxd"
+    done
+    ;;
+generalist-replicate-dbs)
+    # session 15: a replicate's comparison DBs begun as copies of VARIANT's compare.db, confirm.db and fresh.db with
+    # only the paper's-pair controller's trials kept (the same code digest, so they are reused, not rerun); a DB that
+    # exists is left alone. Then its -compare, generalist-confirm (with DB=.../confirm.db) and generalist-fresh
+    from=${2:?usage: $0 generalist-replicate-dbs VARIANT REPLICATE (small_mixed small_mixed_seed1)}
+    to=${3:?usage: $0 generalist-replicate-dbs VARIANT REPLICATE (small_mixed small_mixed_seed1)}
+    mkdir -p "$out/generalist_$to"
+    for name in compare.db confirm.db fresh.db; do
+        src=$out/generalist_$from/$name dst=$out/generalist_$to/$name
+        [ -f "$src" ] && [ ! -f "$dst" ] || continue
+        sqlite3 "file:$src?mode=ro" "vacuum into '$dst'"
+        sqlite3 "$dst" "pragma foreign_keys=on; delete from trials where policy != 'reference'; vacuum"
     done
     ;;
 generalist-confirm|generalist-fresh)
@@ -273,7 +289,7 @@ generalist-small-pair-teacher)
     done
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT|generalist-replicate-dbs VARIANT REPLICATE" >&2
     exit 2
     ;;
 esac

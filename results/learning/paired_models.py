@@ -80,12 +80,11 @@ def main() -> None:
           "completion after / before (median ratio) | permutation p |" + margin)
     print("|---|---|---|---|---|---|---|---|---|" + "---|" * bool(margin))
     rows = compare_runs(before, after)
-    for row in rows:
-        above = "" if args.margin is None else f" {'yes' if 100 * row['difference_ci'][0] > -args.margin else 'no'} |"
-        print(f"| {row['setup']} | {comparison_cells(row)}{above}")
+    above = [args.margin is not None and 100 * row["difference_ci"][0] > -args.margin for row in rows]
+    for row, is_above in zip(rows, above):
+        print(f"| {row['setup']} | {comparison_cells(row)}" + (f" {'yes' if is_above else 'no'} |" if margin else ""))
     if margin:
-        print(f"\nInterval above -{args.margin:g} pp on {sum(100 * r['difference_ci'][0] > -args.margin for r in rows)}"
-              f" of {len(rows)} setups.")
+        print(f"\nInterval above -{args.margin:g} pp on {sum(above)} of {len(rows)} setups.")
 
 
 if __name__ == "__main__":
