@@ -26,12 +26,14 @@ from policies import PAPER_PAIR
 
 CONTROLLER = "reference"
 """The name that stands for the controller with the paper's pair in a model's place."""
+PAPER_PARAMS = reference(PAPER_PAIR).params_json
+"""Its stored params."""
 
 
 def _is_run_of(model: str, row: dict) -> bool:
     """Whether a stored trial is `model`'s: the learned policy loaded from that path, or the paper's-pair controller."""
     if model == CONTROLLER:
-        return row["policy"] == CONTROLLER and row["params"] == reference(PAPER_PAIR).params_json
+        return row["policy"] == CONTROLLER and row["params"] == PAPER_PARAMS
     return json.loads(row["params"]).get("path") == model
 
 

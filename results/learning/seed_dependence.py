@@ -40,7 +40,7 @@ def read() -> tuple[dict, dict]:
             elif policy != "reference":
                 clones[n, d][json.loads(params)["path"], seed] = int(success)
     latest = {setup: max(by_version.values(), key=len) for setup, by_version in controller.items()}
-    return latest, {setup: list(((seed, s) for (_, seed), s in trials.items())) for setup, trials in clones.items()}
+    return latest, {setup: [(seed, s) for (_, seed), s in trials.items()] for setup, trials in clones.items()}
 
 
 def main() -> None:
