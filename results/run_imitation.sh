@@ -37,6 +37,8 @@
 #   results/run_imitation.sh generalist-fresh VARIANT   # session 15: the same on seeds 100-149
 #   results/run_imitation.sh generalist-replicate-dbs VARIANT REPLICATE  # session 15: a replicate's DBs begun
 #                                                       # with VARIANT's controller trials
+#   results/run_imitation.sh teacher-screen  # session 16: the controller with five pairs on seeds 4000-4049, to
+#                                            # choose a generalist's teacher (results/learning/pick_teacher_pair.py)
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -274,6 +276,18 @@ generalist-small-mixed-compare|generalist-tiny-mixed-compare)
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/generalist_$variant/compare.db" --out "$out/generalist_$variant"
     ;;
+teacher-screen)
+    # session 16: the controller with the paper's pair and four others, P(e->c) 2^-4, 2^-5, 2^-6 with the paper's
+    # P(c->e), and (2^-3, 2^-7), on seeds 4000-4049 of every setup, which no comparison, race or training run uses;
+    # results/learning/pick_teacher_pair.py then picks one teacher for a generalist by a rule fixed before this ran
+    policies=(reference)
+    for pair in "0.0625 0.00390625" "0.03125 0.00390625" "0.015625 0.00390625" "0.125 0.0078125"; do
+        read -r pe pc <<< "$pair"; policies+=("reference:p_explore_to_chain=$pe,p_chain_to_explore=$pc")
+    done
+    .venv/bin/python -m evaluation compare --policies "${policies[@]}" --setups $ALL18 --seeds 4000-4049 \
+        --time-limit 10000 --engine compiled --workers "${WORKERS:-2}" --no-progress \
+        --db "$out/teacher_screen/screen.db" --out "$out/teacher_screen"
+    ;;
 generalist-small-pair-teacher)
     # session 14: the controller with the pair that generalist copies, beside the paper's pair and it, seeds 0-49
     # and 50-99 in its two DBs (the trials of the compares above reused); one seed set with a second argument
@@ -289,7 +303,7 @@ generalist-small-pair-teacher)
     done
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT|generalist-replicate-dbs VARIANT REPLICATE" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT|generalist-replicate-dbs VARIANT REPLICATE|teacher-screen" >&2
     exit 2
     ;;
 esac
