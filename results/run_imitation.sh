@@ -39,6 +39,11 @@
 #                                                       # with VARIANT's controller trials
 #   results/run_imitation.sh teacher-screen  # session 16: the controller with five pairs on seeds 4000-4049, to
 #                                            # choose a generalist's teacher (results/learning/pick_teacher_pair.py)
+#   [SEED=1] results/run_imitation.sh generalist-small-teacher  # session 16: small-pair cloning that teacher
+#   results/run_imitation.sh controller-select VARIANT  # session 16: the controller on seeds 200-249 first
+#   results/run_imitation.sh generalist-select VARIANT  # session 16: it against the controller on seeds 200-249,
+#                                                       # to choose the replicate to ship (select_replicate.py)
+#   [SEED=1] results/run_imitation.sh generalist-small-teacher-compare  # the replicates on seeds 0-49
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -54,6 +59,8 @@ spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1"
 # a generalist variant's model: a replicate with another network seed (VARIANT_seedK) is an experiment
 model_of() { case "$1" in *_seed*) echo "models/experiments/generalist_$1_behaviours.zip" ;;
                           *) echo "models/generalist_$1_behaviours.zip" ;; esac; }
+# session 16: the teacher results/learning/pick_teacher_pair.py picks from the screen on seeds 4000-4049
+teacher_pair() { .venv/bin/python results/learning/pick_teacher_pair.py | sed -n 's/^picked: //p'; }
 # session 14: the pair results/learning/pick_generalist_pair.py picks for a generalist to clone, P(e->c) P(c->e)
 picked_pair() { .venv/bin/python results/learning/pick_generalist_pair.py | sed -n 's/^picked: //p'; }
 # and the paper's pair on the setups where the picked one did worse there, as training.imitation --setup-pairs
@@ -159,30 +166,41 @@ generalist-best18)
     done
     ;;
 generalist-replicate-dbs)
-    # session 15: a replicate's comparison DBs begun as copies of VARIANT's compare.db, confirm.db and fresh.db with
+    # session 15: a replicate's comparison DBs begun as copies of VARIANT's compare.db, confirm.db, fresh.db (and
+    # session 16's select.db) with
     # only the paper's-pair controller's trials kept (the same code digest, so they are reused, not rerun); a DB that
     # exists is left alone. Then its -compare, generalist-confirm (with DB=.../confirm.db) and generalist-fresh
     from=${2:?usage: $0 generalist-replicate-dbs VARIANT REPLICATE (small_mixed small_mixed_seed1)}
     to=${3:?usage: $0 generalist-replicate-dbs VARIANT REPLICATE (small_mixed small_mixed_seed1)}
     mkdir -p "$out/generalist_$to"
-    for name in compare.db confirm.db fresh.db; do
+    for name in compare.db confirm.db fresh.db select.db; do
         src=$out/generalist_$from/$name dst=$out/generalist_$to/$name
         [ -f "$src" ] && [ ! -f "$dst" ] || continue
         sqlite3 "file:$src?mode=ro" "vacuum into '$dst'"
         sqlite3 "$dst" "pragma foreign_keys=on; delete from trials where policy != 'reference'; vacuum"
     done
     ;;
-generalist-confirm|generalist-fresh)
+controller-select)
+    # session 16: the paper's-pair controller alone on the selection seeds 200-249, in VARIANT's select.db, before
+    # its replicates' DBs are begun from it (generalist-replicate-dbs) and they run there side by side
+    variant=${2:?usage: $0 $1 VARIANT (small_teacher)}
+    .venv/bin/python -m evaluation compare --policies reference --setups $ALL18 --seeds 200-249 --time-limit 10000 \
+        --engine compiled --workers "${WORKERS:-2}" --no-progress --db "$out/generalist_$variant/select.db" \
+        --out "$out/generalist_$variant/controller200-249"
+    ;;
+generalist-confirm|generalist-fresh|generalist-select)
     # session 11 (confirm): a generalist against the controller with the paper's pair on seeds 50-99 of every setup
     # (no model was chosen on them), in the DB of its generalist-VARIANT-compare or in DB (session 12's tiny_focus:
     # DB=results/learning/imitation/generalist_tiny_focus/confirm.db, begun with the controller's trials only, so that
     # it ran beside the compare); session 15 (fresh): the same on seeds 100-149, which no model, pair or variant was
-    # chosen on (session 14 chose the mixed variant after seeing seeds 0-99), in fresh.db or in DB
+    # chosen on (session 14 chose the mixed variant after seeing seeds 0-99), in fresh.db or in DB; session 16
+    # (select): the same on seeds 200-249, to choose a recipe's replicate to ship before its comparison seeds run
     variant=${2:?usage: $0 $1 VARIANT (flags, small, tiny, small_mixed, ...)}
     model=$(model_of "$variant")
     learned=$(spec "$model")
     seeds=50-99 db=${DB:-$out/generalist_$variant/compare.db}
     [ "$1" = generalist-fresh ] && seeds=100-149 db=${DB:-$out/generalist_$variant/fresh.db}
+    [ "$1" = generalist-select ] && seeds=200-249 db=${DB:-$out/generalist_$variant/select.db}
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds "$seeds" \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$db" --out "$out/generalist_$variant/seeds$seeds"
@@ -226,7 +244,7 @@ best-2.4-flags)
     bash results/run_clone_flags.sh 10x2.4 0.0625 0.0078125 previous+flags
     ;;
 generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-tiny|generalist-small-focus|\
-generalist-tiny-focus|generalist-small-pair|generalist-small-mixed|generalist-tiny-mixed)
+generalist-tiny-focus|generalist-small-pair|generalist-small-mixed|generalist-tiny-mixed|generalist-small-teacher)
     # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
     # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
     # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
@@ -244,7 +262,8 @@ generalist-tiny-focus|generalist-small-pair|generalist-small-mixed|generalist-ti
     # DAgger schedule (three rounds of one seed, 1001-1003), not small's one round of two: a slip, kept as run;
     # (small-mixed): small-pair with the paper's pair labelling the setups where the picked pair did worse on those
     # seeds (20x1.8, 20x2.4, 20x3.0), the same schedule as small-pair; session 15 (tiny-mixed): small-mixed with the
-    # 64 x 64 network, whose trial costs less than twice the controller's (128 x 128: 2.05x)
+    # 64 x 64 network, whose trial costs less than twice the controller's (128 x 128: 2.05x); session 16
+    # (small-teacher): small-pair's recipe cloning the pair pick_teacher_pair.py picks from the screen
     variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
     dagger_seeds=1; rounds=3; focus=()
@@ -254,6 +273,7 @@ generalist-tiny-focus|generalist-small-pair|generalist-small-mixed|generalist-ti
     net_arch="256 256"; case "$variant" in small*) net_arch="128 128" ;; tiny*) net_arch="64 64" ;; esac
     pair=(); [ "$variant" = small_pair ] && pair=(--pair $(picked_pair))
     case "$variant" in *_mixed) pair=(--pair $(picked_pair) --setup-pairs $(weaker_setups)) ;; esac
+    [ "$variant" = small_teacher ] && pair=(--pair $(teacher_pair))
     variant=$(seeded "$variant")  # after the recipe, which the seed does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
@@ -264,7 +284,7 @@ generalist-tiny-focus|generalist-small-pair|generalist-small-mixed|generalist-ti
     ;;
 generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|\
 generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair-compare|\
-generalist-small-mixed-compare|generalist-tiny-mixed-compare)
+generalist-small-mixed-compare|generalist-tiny-mixed-compare|generalist-small-teacher-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
     # DB (the code digest changed since generalist-compare); resumable. The focus variants' DBs began as copies of
     # generalist_small's with only the controller's trials kept (the same code digest: they are reused)
@@ -303,7 +323,7 @@ generalist-small-pair-teacher)
     done
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT|generalist-replicate-dbs VARIANT REPLICATE|teacher-screen" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT|generalist-replicate-dbs VARIANT REPLICATE|teacher-screen|generalist-small-teacher|generalist-small-teacher-compare|controller-select VARIANT|generalist-select VARIANT" >&2
     exit 2
     ;;
 esac

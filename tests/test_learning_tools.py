@@ -54,3 +54,55 @@ def test_a_seed_stored_twice_with_different_outcomes_and_bad_arguments_are_refus
     assert missing.returncode == 2 and "no DB at" in missing.stderr
     margin = paired("--margin", "0", "--before", "reference", str(changed), "--after", MODEL, str(changed))
     assert margin.returncode == 2 and "--margin" in margin.stderr
+
+
+# --- results/learning/select_replicate.py and pick_teacher_pair.py (session 16) ---
+
+SEED1 = ROOT / "results" / "learning" / "imitation" / "generalist_small_mixed_seed1"
+SEED1_MODEL = "models/experiments/generalist_small_mixed_seed1_behaviours.zip"
+COLUMNS = ("key, policy, params, n_robots, prey_distance, seed, policy_seed, time_limit, config, code_version, status, "
+           "error, success, completion_time, first_path_time, path_robots, steps, sim_time, behaviour_source, "
+           "wall_time, finished_at, tolerant_success, tolerant_completion_time")
+
+
+def select(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT / "results" / "learning" / "select_replicate.py"), *args],
+                          capture_output=True, text=True, cwd=ROOT)
+
+
+def test_the_replicate_within_10_points_on_more_setups_is_selected_whatever_the_order(tmp_path):
+    both = tmp_path / "select.db"
+    shutil.copy(MIXED / "compare.db", both)  # seed 0's and the controller's trials of seeds 0-49
+    with sqlite3.connect(both) as db:  # and seed 1's, from its own DB (15 setups within 10 points against 17)
+        db.execute("attach ? as other", (f"file:{SEED1 / 'compare.db'}?mode=ro",))
+        db.execute(f"insert into trials ({COLUMNS}) select {COLUMNS} from other.trials where policy != 'reference'")
+    for models in ([MODEL, SEED1_MODEL], [SEED1_MODEL, MODEL]):
+        done = select("--db", str(both), "--models", *models)
+        assert done.returncode == 0, done.stderr
+        assert f"| `{MODEL}` | 17 of 18 |" in done.stdout and f"| `{SEED1_MODEL}` | 15 of 18 |" in done.stdout
+        assert done.stdout.rstrip().endswith(f"selected: {MODEL}")
+    with sqlite3.connect(both) as db:
+        db.execute("delete from trials where policy != 'reference' and seed = 7 and n_robots = 5 and params like ?",
+                   (f"%{Path(SEED1_MODEL).name}%",))
+    short = select("--db", str(both), "--models", MODEL, SEED1_MODEL)
+    assert short.returncode != 0 and f"{SEED1_MODEL} ran other seeds or setups" in short.stderr
+
+
+def test_selection_refuses_a_model_without_the_controllers_seeds_and_a_missing_db(tmp_path):
+    done = select("--db", str(MIXED / "compare.db"), "--models", MODEL, SEED1_MODEL)
+    assert done.returncode != 0 and f"no trials of {SEED1_MODEL}" in done.stderr  # its trials are elsewhere
+    missing = select("--db", str(tmp_path / "none.db"), "--models", MODEL)
+    assert missing.returncode == 2 and "no DB at" in missing.stderr
+
+
+def test_the_teacher_rule_takes_the_best_total_among_pairs_within_5_of_50_everywhere():
+    import runpy
+    pick = runpy.run_path(str(ROOT / "results" / "learning" / "pick_teacher_pair.py"))
+    paper, close, strong, weak = pick["PAPER_PAIR"], (0.0625, 2**-8), (0.015625, 2**-8), (0.03125, 2**-8)
+    setups = [(10, 1.8), (10, 2.4), (20, 2.4)]
+    table = {paper: dict(zip(setups, (50, 39, 46))), close: dict(zip(setups, (50, 44, 41))),
+             strong: dict(zip(setups, (50, 49, 40))), weak: dict(zip(setups, (45, 40, 40)))}
+    assert pick["worst_loss"](table, strong) == 6 and pick["worst_loss"](table, close) == 5
+    assert pick["picked_pair"](table) == close, "strong has the most successes but loses 6 of 50 at (20, 2.4)"
+    table[close][(20, 2.4)] = 40  # nobody qualifies: the least worst loss, then the most successes
+    assert pick["picked_pair"](table) == strong
