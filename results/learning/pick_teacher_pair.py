@@ -7,7 +7,8 @@ Why: the generalist target is "within 10 points of the paper's-pair controller o
 better than its teacher where paths are hard, so its teacher should give up nothing beyond that anywhere and gain
 where it can. The comparison's seeds 0-149 and the selection seeds 200-249 play no part.
 
-    .venv/bin/python results/learning/pick_teacher_pair.py   # the table, then "picked: P(e->c) P(c->e)"
+    .venv/bin/python results/learning/pick_teacher_pair.py   # the table, "picked: P(e->c) P(c->e)" and the pair
+                                                             # with the most successes (session 16's second teacher)
 """
 
 from __future__ import annotations
@@ -62,6 +63,12 @@ def picked_pair(table: Table) -> tuple[float, float]:
     return min(candidates, key=lambda pair: (worst_loss(table, pair), -sum(table[pair].values()), pair))
 
 
+def most_successes(table: Table) -> tuple[float, float]:
+    """The screened pair with the most successes over the 18 setups (added after the screen: see docs/learning.md,
+    Session 16, for why a second teacher was trained)."""
+    return max(table, key=lambda pair: (sum(table[pair].values()), pair))
+
+
 def power(p: float) -> str:
     return "1" if p == 1 else f"2^{round(math.log2(p))}"
 
@@ -86,6 +93,8 @@ def main() -> None:
           + (", ".join(f"({power(p[0])}, {power(p[1])})" for p in table
                        if p != PAPER_PAIR and worst_loss(table, p) <= MARGIN) or "none"))
     print(f"picked: {best[0]!r} {best[1]!r}")
+    total = most_successes(table)
+    print(f"most successes: {total[0]!r} {total[1]!r}")
 
 
 if __name__ == "__main__":
