@@ -60,32 +60,24 @@ def test_a_seed_stored_twice_with_different_outcomes_and_bad_arguments_are_refus
 
 SEED1 = ROOT / "results" / "learning" / "imitation" / "generalist_small_mixed_seed1"
 SEED1_MODEL = "models/experiments/generalist_small_mixed_seed1_behaviours.zip"
-COLUMNS = ("key, policy, params, n_robots, prey_distance, seed, policy_seed, time_limit, config, code_version, status, "
-           "error, success, completion_time, first_path_time, path_robots, steps, sim_time, behaviour_source, "
-           "wall_time, finished_at, tolerant_success, tolerant_completion_time")
-
-
 def select(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(ROOT / "results" / "learning" / "select_replicate.py"), *args],
                           capture_output=True, text=True, cwd=ROOT)
 
 
 def test_the_replicate_within_10_points_on_more_setups_is_selected_whatever_the_order(tmp_path):
-    both = tmp_path / "select.db"
-    shutil.copy(MIXED / "compare.db", both)  # seed 0's and the controller's trials of seeds 0-49
-    with sqlite3.connect(both) as db:  # and seed 1's, from its own DB (15 setups within 10 points against 17)
-        db.execute("attach ? as other", (f"file:{SEED1 / 'compare.db'}?mode=ro",))
-        db.execute(f"insert into trials ({COLUMNS}) select {COLUMNS} from other.trials where policy != 'reference'")
-    for models in ([MODEL, SEED1_MODEL], [SEED1_MODEL, MODEL]):
-        done = select("--db", str(both), "--models", *models)
+    dbs = [str(MIXED / "compare.db"), str(SEED1 / "compare.db")]  # seeds 0-49; seed 1's DB began as a copy of seed
+    for models in ([MODEL, SEED1_MODEL], [SEED1_MODEL, MODEL]):   # 0's controller trials: they count once
+        done = select("--db", *dbs, "--models", *models)
         assert done.returncode == 0, done.stderr
         assert f"| `{MODEL}` | 17 of 18 |" in done.stdout and f"| `{SEED1_MODEL}` | 15 of 18 |" in done.stdout
         assert done.stdout.rstrip().endswith(f"selected: {MODEL}")
-    with sqlite3.connect(both) as db:
-        db.execute("delete from trials where policy != 'reference' and seed = 7 and n_robots = 5 and params like ?",
-                   (f"%{Path(SEED1_MODEL).name}%",))
-    short = select("--db", str(both), "--models", MODEL, SEED1_MODEL)
-    assert short.returncode != 0 and f"{SEED1_MODEL} ran other seeds or setups" in short.stderr
+    short = tmp_path / "compare.db"
+    shutil.copy(SEED1 / "compare.db", short)
+    with sqlite3.connect(short) as db:
+        db.execute("delete from trials where policy != 'reference' and seed = 7 and n_robots = 5")
+    done = select("--db", dbs[0], str(short), "--models", MODEL, SEED1_MODEL)
+    assert done.returncode != 0 and f"{SEED1_MODEL} ran other seeds or setups" in done.stderr
 
 
 def test_selection_refuses_a_model_without_the_controllers_seeds_and_a_missing_db(tmp_path):
