@@ -41,10 +41,12 @@
 #                                            # choose a generalist's teacher (results/learning/pick_teacher_pair.py)
 #   results/run_imitation.sh generalist-small-teacher  # session 16: small-pair cloning that teacher
 #   results/run_imitation.sh generalist-small-teacher-total  # the same cloning the screen's most successful pair
+#   results/run_imitation.sh generalist-tiny-teacher-total   # and that with the 64 x 64 network
 #   results/run_imitation.sh controller-select VARIANT  # session 16: the controller on seeds 200-249 first
 #   results/run_imitation.sh generalist-select VARIANT  # session 16: it against the controller on seeds 200-249,
 #                                                       # to choose the replicate to ship (select_replicate.py)
 #   results/run_imitation.sh generalist-small-teacher[-total]-compare  # the two on seeds 0-49
+#   results/run_imitation.sh generalist-tiny-teacher-total-compare     # the 64 x 64 one on seeds 0-49
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -248,7 +250,7 @@ best-2.4-flags)
     ;;
 generalist-tests|generalist-flags|generalist-flags2|generalist-small|generalist-tiny|generalist-small-focus|\
 generalist-tiny-focus|generalist-small-pair|generalist-small-mixed|generalist-tiny-mixed|generalist-small-teacher|\
-generalist-small-teacher-total)
+generalist-small-teacher-total|generalist-tiny-teacher-total)
     # session 9 (tests): the generalist's recipe with the chain flags and the leave tests in the input
     # (policies/chain_flags.py); session 10 (flags): with the chain flags only, as the (10, 2.4) flags clone;
     # session 11 (flags2): flags with twice the learner-driven data (DAgger seeds 1001-1006 instead of 1001-1003);
@@ -268,7 +270,8 @@ generalist-small-teacher-total)
     # seeds (20x1.8, 20x2.4, 20x3.0), the same schedule as small-pair; session 15 (tiny-mixed): small-mixed with the
     # 64 x 64 network, whose trial costs less than twice the controller's (128 x 128: 2.05x); session 16
     # (small-teacher): small-pair's recipe cloning the pair pick_teacher_pair.py picks from the screen by its rule,
-    # (2^-4, 2^-8); (small-teacher-total): the same cloning the screen's pair with the most successes, (2^-5, 2^-8)
+    # (2^-4, 2^-8); (small-teacher-total): the same cloning the screen's pair with the most successes, (2^-5, 2^-8);
+    # (tiny-teacher-total): that with the 64 x 64 network
     variant=${1#generalist-}; variant=${variant//-/_}
     memory=previous+flags; [ "$variant" = tests ] && memory=previous+flags+tests
     dagger_seeds=1; rounds=3; focus=()
@@ -279,7 +282,7 @@ generalist-small-teacher-total)
     pair=(); [ "$variant" = small_pair ] && pair=(--pair $(picked_pair))
     case "$variant" in *_mixed) pair=(--pair $(picked_pair) --setup-pairs $(weaker_setups)) ;; esac
     [ "$variant" = small_teacher ] && pair=(--pair $(teacher_pair))
-    [ "$variant" = small_teacher_total ] && pair=(--pair $(most_successes_pair))
+    case "$variant" in *_teacher_total) pair=(--pair $(most_successes_pair)) ;; esac
     variant=$(seeded "$variant")  # after the recipe, which the seed does not change
     .venv/bin/python -m training.imitation --out "runs/generalist_$variant" --setups $ALL18 --bc-seeds 1000 \
         --dagger-rounds "$rounds" --dagger-seeds "$dagger_seeds" --every 4 --memory "$memory" --net-arch $net_arch \
@@ -291,7 +294,7 @@ generalist-small-teacher-total)
 generalist-tests-compare|generalist-flags-compare|generalist-flags2-compare|generalist-small-compare|\
 generalist-tiny-compare|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair-compare|\
 generalist-small-mixed-compare|generalist-tiny-mixed-compare|generalist-small-teacher-compare|\
-generalist-small-teacher-total-compare)
+generalist-small-teacher-total-compare|generalist-tiny-teacher-total-compare)
     # it against the controller with the paper's pair, seeds 0-49 of each of the 18 setups, compiled engine; its own
     # DB (the code digest changed since generalist-compare); resumable. The focus variants' DBs began as copies of
     # generalist_small's with only the controller's trials kept (the same code digest: they are reused)
@@ -330,7 +333,7 @@ generalist-small-pair-teacher)
     done
     ;;
 *)
-    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT|generalist-replicate-dbs VARIANT REPLICATE|teacher-screen|generalist-small-teacher[-total]|generalist-small-teacher[-total]-compare|controller-select VARIANT|generalist-select VARIANT" >&2
+    echo "usage: $0 train|compare|floor|fresh|along|generalist|generalist-compare|generalist-best|best-2.4|best-2.4-floor|best-2.4-flags|generalist-tests|generalist-tests-compare|generalist-flags|generalist-flags-compare|generalist-flags2|generalist-flags2-compare|generalist-small|generalist-small-compare|generalist-tiny|generalist-tiny-compare|generalist-small-focus|generalist-tiny-focus|generalist-small-focus-compare|generalist-tiny-focus-compare|generalist-small-pair|generalist-small-pair-compare|generalist-small-pair-teacher|generalist-small-mixed|generalist-small-mixed-compare|generalist-tiny-mixed|generalist-tiny-mixed-compare|generalist-best18 VARIANT|generalist-confirm VARIANT|generalist-fresh VARIANT|generalist-replicate-dbs VARIANT REPLICATE|teacher-screen|generalist-small-teacher[-total]|generalist-small-teacher[-total]-compare|generalist-tiny-teacher-total[-compare]|controller-select VARIANT|generalist-select VARIANT" >&2
     exit 2
     ;;
 esac
