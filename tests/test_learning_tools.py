@@ -1,11 +1,13 @@
-"""results/learning/paired_models.py on the committed comparison DBs: a model paired with the paper's-pair
-controller over seed sets stored in several DBs, and the non-inferiority column."""
+"""The results/learning scripts on the committed DBs: paired_models.py (a model paired with the paper's-pair controller
+over seed sets stored in several DBs, the non-inferiority column), select_replicate.py and pick_teacher_pair.py."""
 
 import shutil
 import sqlite3
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 MIXED = ROOT / "results" / "learning" / "imitation" / "generalist_small_mixed"
@@ -98,3 +100,17 @@ def test_the_teacher_rule_takes_the_best_total_among_pairs_within_5_of_50_everyw
     assert pick["picked_pair"](table) == close, "strong has the most successes but loses 6 of 50 at (20, 2.4)"
     table[close][(20, 2.4)] = 40  # nobody qualifies: the least worst loss, then the most successes
     assert pick["picked_pair"](table) == strong
+
+
+def test_the_committed_screen_gives_the_two_teachers_session_16_trained(tmp_path):
+    import runpy
+    pick = runpy.run_path(str(ROOT / "results" / "learning" / "pick_teacher_pair.py"))
+    table = pick["successes"]()
+    assert len(table) == 5 and all(len(by_setup) == 18 for by_setup in table.values())
+    assert pick["picked_pair"](table) == (2**-4, 2**-8) and pick["most_successes"](table) == (2**-5, 2**-8)
+    short = tmp_path / "screen.db"
+    shutil.copy(pick["SCREEN_DB"], short)
+    with sqlite3.connect(short) as db:
+        db.execute("delete from trials where seed = 4010 and n_robots = 15 and prey_distance = 2.4")
+    with pytest.raises(SystemExit, match="has 49 of seeds 4000-4049 at 15x2.4"):
+        pick["successes"](short)

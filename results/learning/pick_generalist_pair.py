@@ -21,23 +21,28 @@ SHARED_SEEDS = range(1000, 1010)
 SHOWN = 10
 
 
-def successes() -> dict[tuple[float, float], dict[tuple[int, float], int]]:
-    """(P(e->c), P(c->e)) -> setup (N, D) -> successes on the shared seeds; refuses a pair short of any of them."""
-    with Store(RACE_DB, read_only=True) as store:
-        rows = store.trials("policy = 'reference' and seed between ? and ?", (SHARED_SEEDS[0], SHARED_SEEDS[-1]))
+Table = dict[tuple[float, float], dict[tuple[int, float], int]]
+
+
+def successes(db: Path = RACE_DB, seeds: range = SHARED_SEEDS) -> Table:
+    """(P(e->c), P(c->e)) -> setup (N, D) -> the controller's successes on `seeds` in `db`; refuses a pair short of
+    any seed or setup (pick_teacher_pair.py reads its screen with this too)."""
+    with Store(db, read_only=True) as store:
+        rows = store.trials("policy = 'reference' and seed between ? and ?", (seeds[0], seeds[-1]))
     table: dict = defaultdict(dict)
     for group in group_trials(rows):
-        if group.n != len(SHARED_SEEDS):
-            raise SystemExit(f"{RACE_DB}: pair {group.pair} lacks some of seeds 1000-1009 at {group.setup.label}")
+        if group.n != len(seeds):
+            raise SystemExit(f"error: {db}: pair {group.pair} has {group.n} of seeds {seeds[0]}-{seeds[-1]} at "
+                             f"{group.setup.label}")
         table[group.pair][(group.setup.n_robots, group.setup.prey_distance)] = group.successes
     setups = {setup for by_setup in table.values() for setup in by_setup}
     for pair, by_setup in table.items():
         if len(by_setup) != len(setups):
-            raise SystemExit(f"{RACE_DB}: pair {pair} lacks some of the race's setups")
+            raise SystemExit(f"error: {db}: pair {pair} lacks some of the setups")
     return dict(table)
 
 
-def ranked(table: dict[tuple[float, float], dict[tuple[int, float], int]]) -> list[tuple[float, float]]:
+def ranked(table: Table) -> list[tuple[float, float]]:
     """The pairs, most successes over the 18 setups first."""
     return sorted(table, key=lambda pair: sum(table[pair].values()), reverse=True)
 
@@ -47,8 +52,7 @@ def picked_pair() -> tuple[float, float]:
     return ranked(successes())[0]
 
 
-def weaker_setups(table: dict[tuple[float, float], dict[tuple[int, float], int]],
-                  pair: tuple[float, float]) -> list[tuple[int, float]]:
+def weaker_setups(table: Table, pair: tuple[float, float]) -> list[tuple[int, float]]:
     """The setups where `pair` had fewer successes than the paper's pair on the shared seeds."""
     return [setup for setup in sorted(table[pair]) if table[pair][setup] < table[PAPER_PAIR][setup]]
 

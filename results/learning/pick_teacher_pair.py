@@ -14,15 +14,15 @@ where it can. The comparison's seeds 0-149 and the selection seeds 200-249 play 
 from __future__ import annotations
 
 import math
-from collections import defaultdict
+import runpy
 from pathlib import Path
 
-from evaluation.stats import group_trials
-from evaluation.store import Store
 from policies.paper_pair import PAPER_PAIR
 
 SCREEN_DB = Path(__file__).resolve().parent / "imitation" / "teacher_screen" / "screen.db"
 SCREEN_SEEDS = range(4000, 4050)
+RACE_READER = runpy.run_path(str(Path(__file__).resolve().parent / "pick_generalist_pair.py"))
+"""pick_generalist_pair.py, whose `successes` reads the controller's successes per pair and setup from a DB."""
 MARGIN = 5
 """Successes of 50 (10 points) a qualifying candidate may lose to the paper's pair on a setup."""
 
@@ -33,20 +33,10 @@ def successes(db: Path = SCREEN_DB) -> Table:
     """(P(e->c), P(c->e)) -> setup (N, D) -> successes of 50; refuses a pair short of a seed or a setup."""
     if not db.is_file():
         raise SystemExit(f"error: no screen DB at {db} (run results/run_imitation.sh teacher-screen)")
-    with Store(db, read_only=True) as store:
-        rows = store.trials("policy = 'reference' and seed between ? and ?", (SCREEN_SEEDS[0], SCREEN_SEEDS[-1]))
-    table: Table = defaultdict(dict)
-    for group in group_trials(rows):
-        if group.n != len(SCREEN_SEEDS):
-            raise SystemExit(f"error: {db}: pair {group.pair} has {group.n} of 50 seeds at {group.setup.label}")
-        table[group.pair][(group.setup.n_robots, group.setup.prey_distance)] = group.successes
-    if PAPER_PAIR not in table:
-        raise SystemExit(f"error: {db}: no trials of the paper's pair")
-    setups = set(table[PAPER_PAIR])
-    short = [pair for pair, by_setup in table.items() if set(by_setup) != setups]
-    if short or len(setups) != 18:
-        raise SystemExit(f"error: {db}: pairs {short} lack setups of the paper's pair's {len(setups)}")
-    return dict(table)
+    table = RACE_READER["successes"](db, SCREEN_SEEDS)
+    if PAPER_PAIR not in table or len(table[PAPER_PAIR]) != 18:
+        raise SystemExit(f"error: {db}: the paper's pair lacks some of the 18 setups")
+    return table
 
 
 def worst_loss(table: Table, pair: tuple[float, float]) -> int:
