@@ -45,7 +45,7 @@ def main() -> None:
     def wins(run: dict[tuple[str, int], bool], setup: str) -> int:
         return sum(run[setup, seed] for seed in seeds[setup])
 
-    print(f"Successes on the selection seeds in {where} (difference with the controller in points)\n")
+    print(f"Successes on the seeds in {where} (difference with the controller in points)\n")
     print("| setup | controller | " + " | ".join(f"`{Path(m).name}`" for m in args.models) + " |")
     print("|---|---|" + "---|" * len(args.models))
     scores, columns = [], []
