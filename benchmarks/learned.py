@@ -32,8 +32,8 @@ from policies.learned import file_digest
 SETUP = Setup(10, 1.8)
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 MODELS = {"clone": ("clone_behaviours_10x1.8.zip", {"min_probability": 0.002}),  # name: file, sampling options
-          "generalist 128 x 128": ("generalist_small_behaviours.zip", {}),
-          "generalist 64 x 64": ("generalist_tiny_behaviours.zip", {})}
+          "generalist 128 x 128": ("generalist_small_teacher_total_behaviours.zip", {}),
+          "generalist 64 x 64": ("generalist_tiny_teacher_total_behaviours.zip", {})}
 COMPILED_SEEDS = range(16)
 COMPILED_SECONDS = 1000.0
 ENV_SEEDS = range(2)

@@ -140,10 +140,11 @@ def _dense(x: np.ndarray, rows: int, weights: np.ndarray, bias: np.ndarray, out:
 def _sparse_first(x: np.ndarray, rows: int, columns: np.ndarray, bias: np.ndarray, out: np.ndarray) -> None:
     """out[:rows] = x[:rows] @ columns + bias for columns (K, J): the first layer, row by row over the row's nonzero
     inputs in input order (an observation row is mostly zeros: about 10 of the clone's 88 inputs), each output
-    summed in that order, so a row's outputs depend on that row alone."""
+    summed in that order, so a row's outputs depend on that row alone. The sums build in a work row of their own,
+    then go to `out`: the same bits at about half the time of summing in `out` itself (`benchmarks.learned`)."""
     width = columns.shape[1]
+    h = np.empty(width, dtype=np.float32)
     for r in range(rows):
-        h = out[r]
         for j in range(width):
             h[j] = bias[j]
         for k in range(x.shape[1]):
@@ -152,6 +153,8 @@ def _sparse_first(x: np.ndarray, rows: int, columns: np.ndarray, bias: np.ndarra
                 column = columns[k]
                 for j in range(width):
                     h[j] += value * column[j]
+        for j in range(width):
+            out[r, j] = h[j]
 
 
 @_jit
