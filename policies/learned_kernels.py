@@ -140,19 +140,24 @@ def _dense(x: np.ndarray, rows: int, weights: np.ndarray, bias: np.ndarray, out:
 def _sparse_first(x: np.ndarray, rows: int, columns: np.ndarray, bias: np.ndarray, out: np.ndarray) -> None:
     """out[:rows] = x[:rows] @ columns + bias for columns (K, J): the first layer, row by row over the row's nonzero
     inputs in input order (an observation row is mostly zeros: about 10 of the clone's 88 inputs), each output
-    summed in that order, so a row's outputs depend on that row alone. The sums build in a work row of their own,
-    then go to `out`: the same bits at about half the time of summing in `out` itself (`benchmarks.learned`)."""
+    summed in that order, so a row's outputs depend on that row alone. The nonzero inputs are listed without a
+    branch and the sums build in a work row of their own, then go to `out`: the same bits as summing in `out` at
+    a test per input, in well under half the time (`benchmarks.learned`)."""
     width = columns.shape[1]
     h = np.empty(width, dtype=np.float32)
+    nonzero = np.empty(x.shape[1], dtype=np.int64)
     for r in range(rows):
+        count = 0
+        for k in range(x.shape[1]):
+            nonzero[count] = k
+            count += x[r, k] != 0.0
         for j in range(width):
             h[j] = bias[j]
-        for k in range(x.shape[1]):
-            value = x[r, k]
-            if value != 0.0:
-                column = columns[k]
-                for j in range(width):
-                    h[j] += value * column[j]
+        for q in range(count):
+            value = x[r, nonzero[q]]
+            column = columns[nonzero[q]]
+            for j in range(width):
+                h[j] += value * column[j]
         for j in range(width):
             out[r, j] = h[j]
 
