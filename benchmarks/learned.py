@@ -6,8 +6,9 @@ counts less), best of REPEATS interleaved blocks: each of MODELS, sampled as doc
 compiled engine (COMPILED_SEEDS, their first COMPILED_SECONDS, one batch), the first (the shipped clone,
 `models/clone_behaviours_10x1.8.zip`, two hidden layers of 256) also on the env path (`run_trial`, ENV_SEEDS, their
 first ENV_SECONDS), and the reference controller with the paper's pair on both (the same seeds and seconds as the
-clone's on each). MODELS' others, the generalists with two layers of 128 and of 64, show what the network's size
-costs.
+clone's on each). MODELS' others are the models that meet issue 13's targets (docs/learning.md): the generalist
+within 10 points on all 18 setups (two layers of 128) and its 64 x 64 twin, and the 128 x 128 generalist that meets
+the (10, 1.8) and (10, 2.4) targets; with the clone they show what the network's size costs.
 Cost per 10,000 s trial = CPU time per control step x 83,334 (every trial to the limit). Each model's forward pass
 alone (`policies.learned_kernels.forward` over the batch's robots, as the engine calls it) is timed beside them.
 """
@@ -33,7 +34,8 @@ SETUP = Setup(10, 1.8)
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 MODELS = {"clone": ("clone_behaviours_10x1.8.zip", {"min_probability": 0.002}),  # name: file, sampling options
           "generalist 128 x 128": ("generalist_small_teacher_total_behaviours.zip", {}),
-          "generalist 64 x 64": ("generalist_tiny_teacher_total_behaviours.zip", {})}
+          "generalist 64 x 64": ("generalist_tiny_teacher_total_behaviours.zip", {}),
+          "pair generalist 128 x 128": ("experiments/generalist_small_pair_seed1_behaviours.zip", {})}
 COMPILED_SEEDS = range(16)
 COMPILED_SECONDS = 1000.0
 ENV_SEEDS = range(2)

@@ -1,5 +1,5 @@
 """The benchmark runner's command line, and the MPE2 peer row: found under either name, or skipped with the true
-reason (issue 14); the memory run's peak child."""
+reason (issue 14); the memory run's peak child; the learned section's models are shipped files."""
 
 from __future__ import annotations
 
@@ -87,3 +87,13 @@ def test_the_peak_memory_run_goes_on_past_the_end_of_its_episode():
 
     measured = _child("peak")
     assert measured["peak MB"] >= measured["after imports MB"] > 0
+
+
+def test_the_learned_section_times_shipped_models():
+    result = python("from pathlib import Path\n"
+                    "from benchmarks import learned\n"
+                    "for name in learned.MODELS:\n"
+                    "    print(name, Path(learned.model_spec(name).params['path']).is_file())")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert len(lines) == 4 and all(line.endswith(" True") for line in lines), result.stdout
