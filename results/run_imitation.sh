@@ -309,21 +309,23 @@ generalist-small-teacher-total-compare|generalist-tiny-teacher-total-compare)
     ;;
 generalist-small-teacher-total-rerun)
     # session 17: that comparison (seeds 0-49) again under today's code (policies/learned_kernels.py's first layer
-    # sped up, the same bits), into a DB of its own (a DB holds one code version); then `evaluation paired` against
-    # the first run, trial by trial (it should find every trial the same)
+    # sped up, the same bits), into a DB of its own (a DB holds one code version); then, trial by trial against the
+    # first run, results/learning/same_trials.py (it should find every trial the same)
     dir=$out/generalist_small_teacher_total
     learned=$(spec models/generalist_small_teacher_total_behaviours.zip)
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17"
-    .venv/bin/python -m evaluation paired "$dir/compare.db" "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17/paired.md"
+    .venv/bin/python results/learning/same_trials.py "$dir/compare.db" "$dir/rerun_s17/compare.db" \
+        | tee "$dir/rerun_s17/same_trials.txt"
     # and the 128 x 128 generalist that meets the (10, 1.8) and (10, 2.4) targets (session 14's network seed 1) there
     dir=$out/generalist_small_pair_seed1
     learned=$(spec models/experiments/generalist_small_pair_seed1_behaviours.zip)
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups 10x1.8 10x2.4 --seeds 0-49 \
         --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17"
-    .venv/bin/python -m evaluation paired "$dir/compare.db" "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17/paired.md"
+    .venv/bin/python results/learning/same_trials.py "$dir/compare.db" "$dir/rerun_s17/compare.db" \
+        | tee "$dir/rerun_s17/same_trials.txt"
     ;;
 teacher-screen)
     # session 16: the controller with the paper's pair and four others, P(e->c) 2^-4, 2^-5, 2^-6 with the paper's

@@ -1,5 +1,6 @@
 """The results/learning scripts on the committed DBs: paired_models.py (a model paired with the paper's-pair controller
-over seed sets stored in several DBs, the non-inferiority column), select_replicate.py and pick_teacher_pair.py."""
+over seed sets stored in several DBs, the non-inferiority column), select_replicate.py, pick_teacher_pair.py and
+same_trials.py."""
 
 import shutil
 import sqlite3
@@ -114,3 +115,30 @@ def test_the_committed_screen_gives_the_two_teachers_session_16_trained(tmp_path
         db.execute("delete from trials where seed = 4010 and n_robots = 15 and prey_distance = 2.4")
     with pytest.raises(SystemExit, match="has 49 of seeds 4000-4049 at 15x2.4"):
         pick["successes"](short)
+
+
+TEACHER = ROOT / "results" / "learning" / "imitation" / "generalist_small_teacher_total"
+
+
+def same_trials(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT / "results" / "learning" / "same_trials.py"), *args],
+                          capture_output=True, text=True, cwd=ROOT)
+
+
+def test_the_rerun_under_session_17s_code_matches_every_stored_trial_and_one_changed_trial_is_named(tmp_path):
+    before, after = TEACHER / "compare.db", TEACHER / "rerun_s17" / "compare.db"
+    done = same_trials(str(before), str(after))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert done.stdout.splitlines() == ["policies.learned.from_file: 900 trials in both, 900 the same, 0 different",
+                                        "reference: 900 trials in both, 900 the same, 0 different"]
+    changed = tmp_path / "changed.db"
+    shutil.copy(after, changed)
+    with sqlite3.connect(changed) as db:
+        db.execute("update trials set steps = steps + 1 where policy = 'reference' and n_robots = 15 "
+                   "and prey_distance = 2.4 and seed = 7")
+    done = same_trials(str(before), str(changed))
+    assert done.returncode == 1
+    assert "reference: 900 trials in both, 899 the same, 1 different" in done.stdout
+    assert "reference 15x2.4 seed 7: steps" in done.stdout
+    done = same_trials(str(before), str(tmp_path / "none.db"))
+    assert done.returncode == 2 and "argument after: no results DB" in done.stderr
