@@ -48,6 +48,8 @@
 #   results/run_imitation.sh generalist-small-teacher[-total]-compare  # the two on seeds 0-49
 #   results/run_imitation.sh generalist-tiny-teacher-total-compare     # the 64 x 64 one on seeds 0-49
 #   results/run_imitation.sh generalist-small-teacher-total-rerun  # session 17: that comparison under today's code
+#   results/run_imitation.sh clone-wheels          # session 17: a clone at the wheels level (wheel speeds, LED)
+#   results/run_imitation.sh clone-wheels-compare  # it against the paper's-pair controller, (10, 0.6)-(10, 2.4)
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -326,6 +328,28 @@ generalist-small-teacher-total-rerun)
         --db "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17"
     .venv/bin/python results/learning/same_trials.py "$dir/compare.db" "$dir/rerun_s17/compare.db" \
         | tee "$dir/rerun_s17/same_trials.txt"
+    ;;
+clone-wheels)
+    # session 17: the paper's-pair controller cloned at the wheels level (`--level wheels`: its wheel speeds and LED
+    # scores, the env's own Box(6) actions) at (10, 1.8), the recipe of the shipped behaviours clone (BC on seeds
+    # 1000-1005, 3 DAgger rounds of 4 learner-driven episodes, held-out 2000-2001), no memory (a wheels card reads no
+    # previous primitive; the compiled engine runs no frame stack), two hidden layers of 128
+    wheels=models/clone_wheels_10x1.8.zip
+    .venv/bin/python -m training.imitation --out runs/clone_wheels_10x1.8 --setups 10x1.8 --level wheels \
+        --memory none --net-arch 128 128 2>&1 | tee runs/clone_wheels_10x1.8.log
+    mkdir -p "$out/clone_wheels"
+    cp runs/clone_wheels_10x1.8/imitation.json "$out/clone_wheels/clone_wheels_training.json"
+    cp runs/clone_wheels_10x1.8.log "$out/clone_wheels/clone_wheels_training.log"
+    cp runs/clone_wheels_10x1.8/model.zip "$wheels"
+    ;;
+clone-wheels-compare)
+    # it (its mean actions, deterministic=1: the compiled engine samples no wheels actions) against the controller
+    # with the paper's pair at (10, 0.6), (10, 1.2), (10, 1.8), (10, 2.4), seeds 0-49, compiled engine
+    wheels=models/clone_wheels_10x1.8.zip
+    learned="policies.learned.from_file:path=$wheels,digest=sha256-$(sha256sum "$wheels" | cut -c1-12),deterministic=1"
+    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups 10x0.6 10x1.2 10x1.8 10x2.4 \
+        --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+        --db "$out/clone_wheels/compare.db" --out "$out/clone_wheels"
     ;;
 teacher-screen)
     # session 16: the controller with the paper's pair and four others, P(e->c) 2^-4, 2^-5, 2^-6 with the paper's

@@ -113,6 +113,28 @@ def test_learner_driven_recording_is_labelled_from_the_learners_state_and_saves_
     assert all(np.array_equal(getattr(loaded, name), getattr(data, name)) for name in vars(data))
 
 
+def test_a_wheels_level_learner_drives_and_the_controller_labels_from_its_own_memory():
+    """DAgger at the wheels level: an (untrained) wheels clone's actions drive the env, so the episode is not the
+    controller's own; every row's label is what a controller given the recorded observations in order decides."""
+    pytest.importorskip("stable_baselines3", reason="a learner needs the `train` extra")
+    from policies.learned import LearnedPolicy
+    from training.imitation import make_model
+
+    env = chainenv.parallel_env(n_robots=6, prey_distance=0.6)
+    card = ModelCard.for_layout(env.layout, "wheels")
+    learner = LearnedPolicy(make_model(card, net_arch=(8,), seed=1), card, deterministic=True)
+    data = record(6, 0.6, [0], 30.0, learner=learner)
+    own = record(6, 0.6, [0], 30.0)
+    assert len(data) == len(own) == 6 * 250
+    assert not np.array_equal(data.observations, own.observations), "the learner drove"
+    controller = ChainController(layout=env.layout)
+    controller.reset(env.possible_agents, seed=default_policy_seed(0))
+    for step in range(250):
+        rows = slice(step * 6, (step + 1) * 6)
+        actions = controller.act(dict(zip(env.possible_agents, data.observations[rows])))
+        assert np.array_equal(np.stack([actions[a] for a in env.possible_agents]), data.wheels[rows]), step
+
+
 @pytest.mark.parametrize("field, value, message", [("seeds", [], "seeds"), ("time_limit", 0.0, "time_limit")])
 def test_record_refuses_bad_input(field, value, message):
     arguments = {"seeds": [0], "time_limit": 10.0, field: value}

@@ -1,4 +1,5 @@
-"""Behaviour cloning of the reference controller (`training.imitation`) and the shipped clone (issue 13)."""
+"""Behaviour cloning of the reference controller (`training.imitation`), at the behaviours and the wheels level, and
+the shipped clone (issue 13)."""
 
 from pathlib import Path
 
@@ -182,6 +183,47 @@ def test_a_clone_across_setups_learns_from_each_and_reports_its_agreement_per_se
                                                                  for a in actions)
     with pytest.raises(SystemExit):
         parse_args(["--out", "x", "--setups", "10x"])
+
+
+def test_a_wheels_level_clone_learns_the_controllers_own_actions_and_acts_in_the_envs_action_space(tmp_path):
+    """`--level wheels`: BC then a DAgger round on the controller's wheel speeds and LED scores; the fit lowers its
+    loss, the clone's held-out wheel error and likelihood beat the untrained network's on the same rows, and the
+    saved model is a wheels-level card whose (mean) actions the env takes. A wheels clone with the previous primitive
+    is refused."""
+    import json
+
+    from evaluation.setups import parse_setup
+    from training.imitation import _record, train, wheels_agreement
+
+    arguments = ["--out", str(tmp_path), "--setups", "6x0.6", "--level", "wheels", "--memory", "none", "--bc-seeds",
+                 "1000", "1001", "--bc-time", "60", "--dagger-rounds", "1", "--dagger-seeds", "1", "--dagger-time",
+                 "20", "--heldout-seeds", "2000", "--heldout-time", "30", "--every", "1", "--epochs", "3",
+                 "--net-arch", "32"]
+    cfg, _ = parse_args(arguments)
+    train(cfg)
+    log = json.loads((tmp_path / "imitation.json").read_text())
+    assert log["card"]["action_level"] == "wheels" and log["card"]["frame_stack"] == 1
+    losses = log["rounds"][0]["losses"]
+    assert losses[-1] < losses[0]
+    policy = LearnedPolicy.load(tmp_path / "model.zip", deterministic=True)
+    setup = parse_setup("6x0.6")
+    heldout = _record([setup], [2000], 30.0, {setup.label: cfg.pair})[0][1]
+    inputs = features(heldout, policy.card, 6)
+    trained = wheels_agreement(policy.model, inputs, heldout.wheels)
+    untrained = wheels_agreement(make_model(policy.card, (32,), seed=0), inputs, heldout.wheels)
+    logged = log["rounds"][-1]["heldout"]
+    assert trained["rows"] == logged["rows"] and trained["agreement"] == logged["agreement"]
+    assert trained["wheel_mae"] == pytest.approx(logged["wheel_mae"], abs=1e-6), "the log's figures: the saved model's"
+    assert trained["wheel_mae"] < untrained["wheel_mae"] and trained["log_likelihood"] > untrained["log_likelihood"]
+    env = chainenv.parallel_env(n_robots=6, prey_distance=0.6)
+    observations, _ = env.reset(seed=0)
+    policy.reset(env.possible_agents, seed=0)
+    for _ in range(3):
+        actions = policy.act(observations)
+        assert all(env.action_space(a).contains(actions[a]) for a in env.possible_agents)
+        observations, *_ = env.step(actions)
+    with pytest.raises(SystemExit):
+        parse_args(["--out", "x", "--level", "wheels", "--memory", "previous"])
 
 
 def test_pair_chooses_the_cloned_controller_and_the_cli_refuses_a_bad_one():

@@ -25,7 +25,9 @@ their own rule (HOLD takes the nearest chain colour when it starts, the controll
 - a learner (DAgger): the learner's primitives drive the env through a `BehaviourExecutor`, and a shadow controller
   labels every step. Before each step the shadow is put in the state the learner's previous primitive stands for
   (`sync_controller`), with the colour the executor follows, so that its label is what the controller would decide
-  from where the learner actually is -- the correction DAgger needs, not the controller's own diverging plan.
+  from where the learner actually is -- the correction DAgger needs, not the controller's own diverging plan;
+- a wheels-level learner (DAgger at the wheels level): its actions drive the env and the controller labels from
+  its own memory, which its transitions keep from what it sees; there is no primitive to sync it to.
 
 Each row also keeps the robot's `policies.chain_flags.hold_memory` state as a policy driving those choices would
 hold it (`Demonstrations.hold_state`), for a model whose input ends with the chain flags.
@@ -121,12 +123,10 @@ def record(n_robots: int, distance: float, seeds: list[int], time_limit: float, 
            pair: tuple[float, float] = PAPER_PAIR) -> Demonstrations:
     """Episodes at (n_robots, distance), one per env seed, each until success or `time_limit` seconds; the
     controller (P(e->c), P(c->e)) = `pair`, seeded as evaluation's trials seed it. Without `learner` the controller
-    drives; with one (a behaviours-level model), the learner drives and the synced controller labels (module
-    docstring)."""
+    drives; with one, the learner drives and the controller labels, synced to a behaviours-level learner's
+    primitives (module docstring)."""
     if not seeds:
         raise ValueError("seeds is empty: give at least one env seed")
-    if learner is not None and learner.card.action_level != "behaviours":
-        raise ValueError(f"learner is a {learner.card.action_level!r}-level model; DAgger here needs a behaviours one")
     if not isinstance(time_limit, (int, float)) or time_limit <= 0:
         raise ValueError(f"time_limit = {time_limit!r} must be a positive number of seconds")
     return Demonstrations.concatenate([_episode(n_robots, distance, seed, time_limit, learner, pair)
@@ -143,6 +143,7 @@ def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learn
     controller.reset(agents, seed=policy_seed)
     if learner is not None:
         learner.reset(agents, seed=policy_seed)
+    syncs = learner is not None and learner.card.action_level == "behaviours"
     previous = np.full(len(agents), -1, dtype=np.int64)
     hold_state = np.full(len(agents), NOT_HOLDING, dtype=np.int8)  # as a policy making the `previous` choices keeps it
     reads_flags = learner is not None and learner.card.chain_flags
@@ -151,7 +152,7 @@ def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learn
                                          "wheels": []}
     for _ in range(steps_for(time_limit, env.config.control_dt)):
         obs = np.stack([observations[a] for a in agents])
-        if learner is not None:
+        if syncs:
             sync_controller(controller, previous, learner.followed, hold_state if reads_flags else None)
         own = controller.act(observations)
         wheels = np.stack([own[a] for a in agents])
@@ -163,7 +164,7 @@ def _episode(n_robots: int, distance: float, seed: int, time_limit: float, learn
             actions, previous = own, labels
         else:
             actions = learner.act(observations)
-            previous = np.asarray(learner.choices, dtype=np.int64).copy()
+            previous = np.asarray(learner.choices, dtype=np.int64).copy() if syncs else labels
         hold_state = hold_memory(hold_state, previous, prey_in_reach(obs, env.layout))
         observations, _, terminations, truncations, _ = env.step(actions)
         if any(terminations.values()) or any(truncations.values()):

@@ -1,6 +1,7 @@
-"""Behaviour cloning, then DAgger, of the reference controller at the behaviours level (issue 13).
+"""Behaviour cloning, then DAgger, of the reference controller at the behaviours level or the wheels level (issue 13).
 
     python -m training.imitation --out runs/clone_10x1.8 --setups 10x1.8 --memory previous
+    python -m training.imitation --out runs/clone_wheels_10x1.8 --setups 10x1.8 --level wheels --memory none
     python -m training.imitation --out runs/generalist --setups 5x0.6 5x1.2 ... 20x3.0 --bc-seeds 1000  # across setups
     python -m training.imitation --out runs/clone_best_10x2.4 --setups 10x2.4 --pair 0.0625 0.0078125  # another pair
     python -m training.imitation ... --setup-pairs 20x1.8=0.125,0.00390625  # one setup's episodes by another pair
@@ -23,6 +24,13 @@ observations, SB3's frame stack), or 'previous+flags' (the previous primitive an
 tail test), or 'previous+flags+tests' (those and the controller's two other leave tests: previous neighbour lost,
 folded).
 
+At the wheels level (`--level wheels`) the clone is the same policy with the env's own action space,
+Box(-1, 1, (6,)), trained on the likelihood of the controller's own actions (wheel speeds and LED scores,
+`Demonstrations.wheels`) under SB3's diagonal Gaussian: its mean is the least-squares fit, and it is run with the mean
+(`deterministic=1`). Its memory is 'none' or 'stack4' (a wheels-level card reads no previous primitive); in DAgger it
+drives the env with its actions and the controller labels from its own memory (`training.clone_data.record`). Its
+agreement is the share of rows whose LED (the highest score) is the controller's, with the wheels' mean absolute error.
+
 Across setups (`--setups`, several): every seed of every round runs on each setup, so one clone learns the
 controller's decisions at every N and D it meets (the observation does not depend on N); the held-out agreement is
 reported per setup too. `--focus-setups 10x2.4 ... --focus-seeds K` gives the named setups K more learner-driven
@@ -40,6 +48,7 @@ import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
+from collections.abc import Callable
 
 import gymnasium
 import numpy as np
@@ -47,6 +56,7 @@ import torch
 from stable_baselines3 import PPO
 
 import chainenv
+from chainenv.layout import ACTION_LAYOUT, LED_NAMES
 from evaluation.setups import Setup, parse_setup
 from policies.atomic import write_text_atomic
 from policies.behaviour_wrapper import Primitive
@@ -56,6 +66,10 @@ from policies.learned import LearnedPolicy, ModelCard, attach_card, previous_one
 from training.clone_data import Demonstrations, record
 from training.train_ppo import save_model
 
+LEVELS = ("behaviours", "wheels")
+"""--level: the primitives (Discrete(5)) or the env's own actions (Box(-1, 1, (6,)))"""
+WHEELS_MEMORIES = ("none", "stack4")
+"""--memory at the wheels level: a wheels-level card reads no previous primitive, chain flags or leave tests"""
 MEMORIES = {"none": (1, False, False, False), "previous": (1, True, False, False), "stack4": (4, False, False, False),
             "previous+flags": (1, True, True, False), "previous+flags+tests": (1, True, True, True)}
 """--memory -> (frame_stack, previous_primitive, chain_flags, leave_tests) of the model card"""
@@ -74,6 +88,7 @@ class ImitationConfig:
     pair: tuple[float, ...] = _arg("the cloned controller's P(e->c) P(c->e) (default: the paper's pair)", PAPER_PAIR)
     setup_pairs: tuple[str, ...] = _arg("setups (of --setups) whose episodes the controller with another pair labels, "
                                         "each NxD=P(e->c),P(c->e)", ())
+    level: str = _arg("the clone's action level: " + ", ".join(LEVELS), "behaviours")
     memory: str = _arg("what the clone remembers: " + ", ".join(MEMORIES), "previous")
     bc_seeds: tuple[int, ...] = _arg("env seeds of the controller-driven episodes, on each setup (evaluation uses "
                                      "0-49)",
@@ -100,15 +115,16 @@ class ImitationConfig:
 class _Spaces(gymnasium.Env):
     """The clone's spaces, to build SB3's policy with; never stepped."""
 
-    def __init__(self, input_size: int) -> None:
-        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (input_size,), dtype=np.float32)
-        self.action_space = gymnasium.spaces.Discrete(len(Primitive))
+    def __init__(self, card: ModelCard) -> None:
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (card.input_size,), dtype=np.float32)
+        self.action_space = (gymnasium.spaces.Discrete(len(Primitive)) if card.action_level == "behaviours" else
+                             gymnasium.spaces.Box(-1.0, 1.0, (ACTION_LAYOUT.size,), dtype=np.float32))
 
 
 def make_model(card: ModelCard, net_arch: tuple[int, ...] = (256, 256), seed: int = 0) -> PPO:
-    """An untrained PPO model carrying `card`, whose policy network the cloning trains."""
-    model = PPO("MlpPolicy", _Spaces(card.input_size), policy_kwargs={"net_arch": list(net_arch)}, seed=seed,
-                device="cpu")
+    """An untrained PPO model carrying `card`, whose policy network the cloning trains: the card's action level
+    decides its action space (the primitives, or the env's actions)."""
+    model = PPO("MlpPolicy", _Spaces(card), policy_kwargs={"net_arch": list(net_arch)}, seed=seed, device="cpu")
     attach_card(model, card)
     return model
 
@@ -134,11 +150,13 @@ def features(data: Demonstrations, card: ModelCard, n_robots: int) -> np.ndarray
 
 def fit(model: PPO, inputs: np.ndarray, labels: np.ndarray, epochs: int, batch_size: int, learning_rate: float,
         seed: int) -> list[float]:
-    """Minimise the policy's negative log-likelihood of `labels`; returns the mean loss per epoch."""
+    """Minimise the policy's negative log-likelihood of `labels` (primitives (m,), or the controller's actions
+    (m, 6) at the wheels level); returns the mean loss per epoch."""
     policy = model.policy
     optimiser = torch.optim.Adam(policy.parameters(), lr=learning_rate)
     generator = np.random.default_rng(seed)
-    x, y = torch.as_tensor(inputs, dtype=torch.float32), torch.as_tensor(labels, dtype=torch.int64)
+    x = torch.as_tensor(inputs, dtype=torch.float32)
+    y = torch.as_tensor(labels, dtype=torch.float32 if labels.ndim == 2 else torch.int64)
     losses = []
     policy.set_training_mode(True)
     for _ in range(epochs):
@@ -156,13 +174,25 @@ def fit(model: PPO, inputs: np.ndarray, labels: np.ndarray, epochs: int, batch_s
     return losses
 
 
-def probabilities(model: PPO, inputs: np.ndarray, chunk: int = 65_536) -> np.ndarray:
-    """(m, primitives) the policy's probabilities for each input row, `chunk` rows at a time: one forward pass over
-    a round's millions of rows would hold every layer's activations at once (some 1 KB a row at 128 x 128)."""
+def _read(model: PPO, inputs: np.ndarray, read: Callable[[Any], torch.Tensor], chunk: int) -> np.ndarray:
+    """read(the torch distribution) for each input row, `chunk` rows at a time: one forward pass over a round's
+    millions of rows would hold every layer's activations at once (some 1 KB a row at 128 x 128)."""
     with torch.no_grad():
-        parts = [model.policy.get_distribution(torch.as_tensor(inputs[start:start + chunk], dtype=torch.float32))
-                 .distribution.probs.numpy() for start in range(0, max(len(inputs), 1), chunk)]
+        parts = [read(model.policy.get_distribution(torch.as_tensor(inputs[start:start + chunk],
+                                                                    dtype=torch.float32)).distribution).numpy()
+                 for start in range(0, max(len(inputs), 1), chunk)]
     return np.concatenate(parts)
+
+
+def probabilities(model: PPO, inputs: np.ndarray, chunk: int = 65_536) -> np.ndarray:
+    """(m, primitives) a behaviours-level policy's probabilities for each input row."""
+    return _read(model, inputs, lambda distribution: distribution.probs, chunk)
+
+
+def mean_actions(model: PPO, inputs: np.ndarray, chunk: int = 65_536) -> np.ndarray:
+    """(m, 6) a wheels-level policy's mean action for each input row (what it does run deterministically, before
+    SB3's clipping to [-1, 1])."""
+    return _read(model, inputs, lambda distribution: distribution.mean, chunk)
 
 
 def agreement(model: PPO, inputs: np.ndarray, labels: np.ndarray, previous: np.ndarray) -> dict[str, Any]:
@@ -185,6 +215,23 @@ def agreement(model: PPO, inputs: np.ndarray, labels: np.ndarray, previous: np.n
             "log_likelihood": float(np.log(probs[np.arange(len(labels)), labels] + 1e-12).mean()),
             "per_label": {p.name: float(hit[labels == p].mean()) for p in Primitive if (labels == p).any()},
             "per_switch": switches}
+
+
+def wheels_agreement(model: PPO, inputs: np.ndarray, actions: np.ndarray) -> dict[str, Any]:
+    """How close a wheels-level clone's mean action is to the controller's own `actions` (m, 6): how often its LED
+    (the highest of its four scores) is the controller's, overall and per controller LED, the wheel speeds' mean
+    absolute error (on the clipped means, as the clone acts), and the mean log-likelihood of the actions."""
+    means = mean_actions(model, inputs)
+    leds = ACTION_LAYOUT.led_scores
+    own, chosen = actions[:, leds].argmax(axis=1), means[:, leds].argmax(axis=1)
+    log_std = model.policy.log_std.detach().numpy()
+    log_likelihood = (-0.5 * ((actions - means) / np.exp(log_std)) ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(1)
+    return {"rows": int(len(actions)), "agreement": float((own == chosen).mean()),
+            "per_led": {LED_NAMES[led]: float((chosen[own == led] == led).mean()) for led in range(len(LED_NAMES))
+                        if (own == led).any()},
+            "wheel_mae": float(np.abs(np.clip(means[:, ACTION_LAYOUT.wheels], -1, 1)
+                                      - actions[:, ACTION_LAYOUT.wheels]).mean()),
+            "log_likelihood": float(log_likelihood.mean())}
 
 
 Recording = list[tuple[Setup, Demonstrations]]
@@ -227,18 +274,26 @@ def _thin(data: Demonstrations, every: int, n_robots: int) -> Demonstrations:
 
 
 def _join(parts: Recording, card: ModelCard) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(inputs, labels, previous primitives) of all parts, one after the other."""
+    """(inputs, labels, previous primitives) of all parts, one after the other; the labels are the primitives, or
+    the controller's actions for a wheels-level card."""
+    label = "primitives" if card.action_level == "behaviours" else "wheels"
     return (np.concatenate([features(data, card, setup.n_robots) for setup, data in parts]),
-            np.concatenate([data.primitives for _, data in parts]),
+            np.concatenate([getattr(data, label) for _, data in parts]),
             np.concatenate([data.previous for _, data in parts]))
 
 
+def _agreement(model: PPO, parts: Recording, card: ModelCard) -> dict[str, Any]:
+    """`agreement` (behaviours) or `wheels_agreement` of the parts' rows."""
+    inputs, labels, previous = _join(parts, card)
+    return agreement(model, inputs, labels, previous) if card.action_level == "behaviours" else \
+        wheels_agreement(model, inputs, labels)
+
+
 def _agreements(model: PPO, parts: Recording, card: ModelCard) -> dict[str, Any]:
-    """`agreement` over all parts, and per setup when there are several."""
-    result = agreement(model, *_join(parts, card))
+    """`_agreement` over all parts, and per setup when there are several."""
+    result = _agreement(model, parts, card)
     if len(parts) > 1:
-        result["per_setup"] = {setup.label: agreement(model, *_join([(setup, data)], card))
-                               for setup, data in parts}
+        result["per_setup"] = {setup.label: _agreement(model, [(setup, data)], card) for setup, data in parts}
     return result
 
 
@@ -250,8 +305,9 @@ def train(cfg: ImitationConfig) -> Path:
     setups = _setups(cfg)
     frame_stack, previous_primitive, flags, tests = MEMORIES[cfg.memory]
     layout = chainenv.parallel_env(n_robots=setups[0].n_robots, prey_distance=setups[0].prey_distance).layout
-    card = ModelCard.for_layout(layout, "behaviours", frame_stack=frame_stack, previous_primitive=previous_primitive,
-                                schema_params="controller", explore="along", chain_flags=flags, leave_tests=tests)
+    primitives = {"schema_params": "controller", "explore": "along"} if cfg.level == "behaviours" else {}
+    card = ModelCard.for_layout(layout, cfg.level, frame_stack=frame_stack, previous_primitive=previous_primitive,
+                                chain_flags=flags, leave_tests=tests, **primitives)
     model = make_model(card, cfg.net_arch, cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
     path = cfg.out / "model.zip"
@@ -262,7 +318,7 @@ def train(cfg: ImitationConfig) -> Path:
     next_seed = max(cfg.bc_seeds) + 1
     for round_index in range(cfg.dagger_rounds + 1):
         if round_index:
-            learner = LearnedPolicy(model, card, deterministic=False)
+            learner = LearnedPolicy(model, card, deterministic=cfg.level == "wheels")
             seeds = list(range(next_seed, next_seed + cfg.dagger_seeds))
             next_seed += cfg.dagger_seeds
             focus_seeds = list(range(next_seed, next_seed + cfg.focus_seeds))
@@ -271,7 +327,7 @@ def train(cfg: ImitationConfig) -> Path:
             if focus_seeds:
                 driven += _record(_setups(cfg, cfg.focus_setups), focus_seeds, cfg.dagger_time, pairs,
                                   learner=learner)
-            learner_heldout = agreement(model, *_join(driven, card))
+            learner_heldout = _agreement(model, driven, card)
             data += [(setup, _thin(part, cfg.every, setup.n_robots)) for setup, part in driven]
         inputs, labels, _ = _join(data, card)
         losses = fit(model, inputs, labels, cfg.epochs, cfg.batch_size, cfg.learning_rate, cfg.seed + round_index)
@@ -315,7 +371,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
                                 help=f.metadata["help"])
         else:
             parser.add_argument(option, type=type(value), default=value, help=f.metadata["help"],
-                                choices=tuple(MEMORIES) if f.name == "memory" else None)
+                                choices={"memory": tuple(MEMORIES), "level": LEVELS}.get(f.name))
     args = vars(parser.parse_args(argv))
     agreement_only = args.pop("agreement_only")
     args = {name: tuple(value) if isinstance(value, list) else value for name, value in args.items()}
@@ -327,6 +383,9 @@ def parse_args(argv: list[str] | None = None) -> tuple[ImitationConfig, bool]:
     strays = [text for text in args["focus_setups"] if text not in args["setups"]]
     if strays:
         parser.error(f"argument --focus-setups: {' '.join(strays)} not among --setups")
+    if args["level"] == "wheels" and args["memory"] not in WHEELS_MEMORIES:
+        parser.error(f"argument --memory: a wheels-level clone remembers {' or '.join(WHEELS_MEMORIES)} (its card "
+                     f"reads no previous primitive or chain flags), got {args['memory']}")
     if bool(args["focus_setups"]) != bool(args["focus_seeds"]):
         parser.error("arguments --focus-setups and --focus-seeds: give both or neither")
     if len(args["pair"]) != 2 or not all(0 < p <= 1 for p in args["pair"]):
