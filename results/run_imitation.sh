@@ -50,6 +50,8 @@
 #   results/run_imitation.sh generalist-small-teacher-total-rerun  # session 17: that comparison under today's code
 #   results/run_imitation.sh clone-wheels          # session 17: a clone at the wheels level (wheel speeds, LED)
 #   results/run_imitation.sh clone-wheels-compare  # it against the paper's-pair controller, (10, 0.6)-(10, 2.4)
+#   results/run_imitation.sh clone-wheels-bc       # the same recipe, behaviour cloning only (no DAgger), and its
+#                                                  # comparison on the same seeds and DB
 # One process at a time (one core). Training seeds are 1000-1029 (BC, DAgger) and 2000-2001 (held-out agreement);
 # the comparison's seeds 0-9 are used by no training run. Resumable: compare reuses the trials in the DB.
 set -euo pipefail
@@ -350,6 +352,20 @@ clone-wheels-compare)
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups 10x0.6 10x1.2 10x1.8 10x2.4 \
         --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/clone_wheels/compare.db" --out "$out/clone_wheels"
+    ;;
+clone-wheels-bc)
+    # session 17: clone-wheels without its DAgger rounds (its held-out LED agreement fell with each round, 99.78 %
+    # after BC to 97.12 % after three), then against the controller on clone-wheels-compare's seeds, in its DB (the
+    # controller's trials reused)
+    bc=models/experiments/clone_wheels_bc_10x1.8.zip
+    .venv/bin/python -m training.imitation --out runs/clone_wheels_bc_10x1.8 --setups 10x1.8 --level wheels \
+        --memory none --net-arch 128 128 --dagger-rounds 0 2>&1 | tee runs/clone_wheels_bc_10x1.8.log
+    cp runs/clone_wheels_bc_10x1.8/imitation.json "$out/clone_wheels/clone_wheels_bc_training.json"
+    cp runs/clone_wheels_bc_10x1.8/model.zip "$bc"
+    learned="policies.learned.from_file:path=$bc,digest=sha256-$(sha256sum "$bc" | cut -c1-12),deterministic=1"
+    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups 10x0.6 10x1.2 10x1.8 10x2.4 \
+        --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+        --db "$out/clone_wheels/compare.db" --out "$out/clone_wheels/bc"
     ;;
 teacher-screen)
     # session 16: the controller with the paper's pair and four others, P(e->c) 2^-4, 2^-5, 2^-6 with the paper's
