@@ -63,7 +63,8 @@ generalist=models/generalist_behaviours.zip
 ALL18="5x0.6 5x1.2 5x1.8 10x0.6 10x1.2 10x1.8 10x2.4 10x3.0 15x0.6 15x1.2 15x1.8 15x2.4 15x3.0 20x0.6 20x1.2 20x1.8"
 ALL18="$ALL18 20x2.4 20x3.0"
 # a sampled learned model's spec, pinned to its file's digest (as results/run_finetune.sh)
-spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=0"; }
+# (deterministic=0 unless a second argument says otherwise: a wheels model runs its mean actions, 1)
+spec() { echo "policies.learned.from_file:path=$1,digest=sha256-$(sha256sum "$1" | cut -c1-12),deterministic=${2:-0}"; }
 # a generalist variant's model: a replicate with another network seed (VARIANT_seedK) is an experiment
 model_of() { case "$1" in *_seed*) echo "models/experiments/generalist_$1_behaviours.zip" ;;
                           *) echo "models/generalist_$1_behaviours.zip" ;; esac; }
@@ -314,22 +315,18 @@ generalist-small-teacher-total-compare|generalist-tiny-teacher-total-compare)
 generalist-small-teacher-total-rerun)
     # session 17: that comparison (seeds 0-49) again under today's code (policies/learned_kernels.py's first layer
     # sped up, the same bits), into a DB of its own (a DB holds one code version); then, trial by trial against the
-    # first run, results/learning/same_trials.py (it should find every trial the same)
-    dir=$out/generalist_small_teacher_total
-    learned=$(spec models/generalist_small_teacher_total_behaviours.zip)
-    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups $ALL18 --seeds 0-49 \
-        --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
-        --db "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17"
-    .venv/bin/python results/learning/same_trials.py "$dir/compare.db" "$dir/rerun_s17/compare.db" \
-        | tee "$dir/rerun_s17/same_trials.txt"
-    # and the 128 x 128 generalist that meets the (10, 1.8) and (10, 2.4) targets (session 14's network seed 1) there
-    dir=$out/generalist_small_pair_seed1
-    learned=$(spec models/experiments/generalist_small_pair_seed1_behaviours.zip)
-    .venv/bin/python -m evaluation compare --policies reference "$learned" --setups 10x1.8 10x2.4 --seeds 0-49 \
-        --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
-        --db "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17"
-    .venv/bin/python results/learning/same_trials.py "$dir/compare.db" "$dir/rerun_s17/compare.db" \
-        | tee "$dir/rerun_s17/same_trials.txt"
+    # first run, results/learning/same_trials.py (it should find every trial the same); and so the 128 x 128
+    # generalist that meets the (10, 1.8) and (10, 2.4) targets (session 14's network seed 1) there
+    for rerun in "generalist_small_teacher_total models/generalist_small_teacher_total_behaviours.zip $ALL18" \
+                 "generalist_small_pair_seed1 models/experiments/generalist_small_pair_seed1_behaviours.zip 10x1.8 10x2.4"; do
+        read -r name model setups <<< "$rerun"
+        dir=$out/$name
+        .venv/bin/python -m evaluation compare --policies reference "$(spec "$model")" --setups $setups --seeds 0-49 \
+            --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
+            --db "$dir/rerun_s17/compare.db" --out "$dir/rerun_s17"
+        .venv/bin/python results/learning/same_trials.py "$dir/compare.db" "$dir/rerun_s17/compare.db" \
+            | tee "$dir/rerun_s17/same_trials.txt"
+    done
     ;;
 clone-wheels)
     # session 17: the paper's-pair controller cloned at the wheels level (`--level wheels`: its wheel speeds and LED
@@ -348,7 +345,7 @@ clone-wheels-compare)
     # it (its mean actions, deterministic=1: the compiled engine samples no wheels actions) against the controller
     # with the paper's pair at (10, 0.6), (10, 1.2), (10, 1.8), (10, 2.4), seeds 0-49, compiled engine
     wheels=models/clone_wheels_10x1.8.zip
-    learned="policies.learned.from_file:path=$wheels,digest=sha256-$(sha256sum "$wheels" | cut -c1-12),deterministic=1"
+    learned=$(spec "$wheels" 1)
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups 10x0.6 10x1.2 10x1.8 10x2.4 \
         --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/clone_wheels/compare.db" --out "$out/clone_wheels"
@@ -362,7 +359,7 @@ clone-wheels-bc)
         --memory none --net-arch 128 128 --dagger-rounds 0 2>&1 | tee runs/clone_wheels_bc_10x1.8.log
     cp runs/clone_wheels_bc_10x1.8/imitation.json "$out/clone_wheels/clone_wheels_bc_training.json"
     cp runs/clone_wheels_bc_10x1.8/model.zip "$bc"
-    learned="policies.learned.from_file:path=$bc,digest=sha256-$(sha256sum "$bc" | cut -c1-12),deterministic=1"
+    learned=$(spec "$bc" 1)
     .venv/bin/python -m evaluation compare --policies reference "$learned" --setups 10x0.6 10x1.2 10x1.8 10x2.4 \
         --seeds 0-49 --time-limit 10000 --engine compiled --workers "${WORKERS:-1}" --no-progress \
         --db "$out/clone_wheels/compare.db" --out "$out/clone_wheels/bc"

@@ -45,10 +45,10 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable
 
 import gymnasium
 import numpy as np
@@ -68,11 +68,11 @@ from training.train_ppo import save_model
 
 LEVELS = ("behaviours", "wheels")
 """--level: the primitives (Discrete(5)) or the env's own actions (Box(-1, 1, (6,)))"""
-WHEELS_MEMORIES = ("none", "stack4")
-"""--memory at the wheels level: a wheels-level card reads no previous primitive, chain flags or leave tests"""
 MEMORIES = {"none": (1, False, False, False), "previous": (1, True, False, False), "stack4": (4, False, False, False),
             "previous+flags": (1, True, True, False), "previous+flags+tests": (1, True, True, True)}
 """--memory -> (frame_stack, previous_primitive, chain_flags, leave_tests) of the model card"""
+WHEELS_MEMORIES = tuple(memory for memory, (_, *extra) in MEMORIES.items() if not any(extra))
+"""--memory at the wheels level: a wheels-level card reads no previous primitive, chain flags or leave tests"""
 
 
 def _arg(help_text: str, default: Any) -> Any:
